@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.20)
+project(demfem VERSION 0.1.0 LANGUAGES CXX)
+
+# Module switches: `dem` and the sphere model never need deal.II or CGAL, so a developer
+# working on them can build without the heavy dependencies.
+option(DEMFEM_WITH_FEM "Build the CGAL mesher and the deal.II FEM module" ON)
+option(DEMFEM_WITH_TESTS "Build the GoogleTest suite" ON)
+option(DEMFEM_NATIVE_BENCH "Tune for -march=x86-64-v2 in Release" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+if(DEMFEM_NATIVE_BENCH)
+  string(APPEND CMAKE_CXX_FLAGS_RELEASE " -march=x86-64-v2")
+endif()
+
+find_package(OpenMP REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(TIFF REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+
+# Warnings for our own targets only (the third-party headers are noisy).
+function(demfem_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
+endfunction()
+
+add_subdirectory(common)
+add_subdirectory(meshing)
+add_subdirectory(dem)
+if(DEMFEM_WITH_FEM)
+  add_subdirectory(fem)
+endif()
+add_subdirectory(apps)
+add_subdirectory(bench)
+
+if(DEMFEM_WITH_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,11 @@
+# demfem_common: errors, run metadata (versions, parameters), CSV/JSON helpers, VTK XML writers.
+add_library(demfem_common
+  src/error.cpp
+  src/run_info.cpp
+  src/vtk_writer.cpp
+  src/sphere_csv.cpp
+)
+target_include_directories(demfem_common PUBLIC include)
+target_link_libraries(demfem_common PUBLIC nlohmann_json::nlohmann_json fmt::fmt)
+target_compile_definitions(demfem_common PRIVATE DEMFEM_VERSION="${PROJECT_VERSION}")
+demfem_warnings(demfem_common)

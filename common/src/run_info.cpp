@@ -1,0 +1,69 @@
+#include "demfem/common/run_info.hpp"
+
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "demfem/common/error.hpp"
+
+namespace demfem {
+
+std::string demfem_version() { return DEMFEM_VERSION; }
+
+nlohmann::json run_info() {
+  nlohmann::json info;
+  info["demfem"] = demfem_version();
+  info["compiler"] = std::string("g++ ") + __VERSION__;
+#ifdef NDEBUG
+  info["build_type"] = "Release";
+#else
+  info["build_type"] = "Debug";
+#endif
+#ifdef _OPENMP
+  info["openmp_threads"] = omp_get_max_threads();
+#else
+  info["openmp_threads"] = 1;
+#endif
+  const std::time_t now = std::time(nullptr);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  info["started_utc"] = stamp;
+  return info;
+}
+
+void write_json(const std::string& path, const nlohmann::json& json) {
+  std::ofstream out(path);
+  if (!out) throw InputError(fmt::format("cannot write {}", path));
+  out << json.dump(2) << "\n";
+  if (!out) throw InputError(fmt::format("cannot write {}", path));
+}
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("cannot open {}", path));
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(fmt::format("{} is not valid JSON: {}", path, e.what()));
+  }
+}
+
+void ensure_directory(const std::string& path) {
+  if (path.empty()) return;
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec) throw InputError(fmt::format("cannot create directory {}: {}", path, ec.message()));
+}
+
+double wall_seconds() {
+  using clock = std::chrono::steady_clock;
+  return std::chrono::duration<double>(clock::now().time_since_epoch()).count();
+}
+
+}  // namespace demfem

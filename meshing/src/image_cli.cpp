@@ -1,0 +1,37 @@
+#include "demfem/meshing/image_cli.hpp"
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "demfem/common/error.hpp"
+
+namespace demfem::meshing {
+
+ReadOptions ImageArgs::options() const {
+  ReadOptions options;
+  if (!dims.empty()) {
+    if (dims.size() != 3) throw InputError("--dims needs three values NX NY NZ");
+    options.dims = Dims{dims[0], dims[1], dims[2]};
+  }
+  options.phase.solid_values = solid_values;
+  if (threshold >= 0) options.phase.threshold = threshold;
+  return options;
+}
+
+VoxelImage ImageArgs::read() const {
+  VoxelImage image = read_image(path, options());
+  if (voxel_size_m > 0) image.voxel_size_m = voxel_size_m;
+  return image;
+}
+
+void add_image_options(CLI::App* cmd, ImageArgs& args) {
+  cmd->add_option("IMAGE", args.path, "voxel image: .raw (with --dims), .mhd, .tif/.tiff, a folder of TIFF slices, .npy")
+      ->required();
+  cmd->add_option("--dims", args.dims, "NX NY NZ of a headerless .raw image")->expected(3);
+  cmd->add_option("--solid", args.solid_values, "stored value(s) that are solid, e.g. --solid 1,2")->delimiter(',');
+  cmd->add_option("--threshold", args.threshold, "stored values >= T are solid")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--voxel-size", args.voxel_size_m, "physical voxel edge [m] (overrides the file)")
+      ->check(CLI::PositiveNumber);
+}
+
+}  // namespace demfem::meshing

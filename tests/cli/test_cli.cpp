@@ -1,0 +1,162 @@
+// The demfem program as a user meets it: exit status 0/2, a one-line error naming the problem,
+// and no output file that looks like success when the input is bad.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "demfem/common/run_info.hpp"
+#include "demfem/common/sphere_csv.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string output;  // stdout and stderr
+};
+
+Result run(const std::string& args) {
+  const std::string command = std::string(DEMFEM_BINARY) + " " + args + " 2>&1";
+  Result result;
+  FILE* pipe = popen(command.c_str(), "r");
+  char buffer[4096];
+  while (std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) result.output.append(buffer, n);
+  const int raw = pclose(pipe);
+  result.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return result;
+}
+
+fs::path scratch() {
+  const fs::path dir = fs::temp_directory_path() / "demfem_test_cli";
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string write_bytes(const std::string& name, const std::vector<unsigned char>& bytes) {
+  const fs::path path = scratch() / name;
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  return path.string();
+}
+
+std::string berea() { return std::string(DEMFEM_CASES_DIR) + "/sandstone/berea_icl_100.raw"; }
+
+int lines(const std::string& text) {
+  int n = 0;
+  for (char c : text) n += c == '\n';
+  return n;
+}
+
+/// Runs `demfem spheres` on bad input and checks the contract: exit 2, one line naming the problem, no CSV.
+void expect_bad_input(const std::string& image_args, const std::string& expected_words) {
+  const fs::path out = scratch() / "should_not_exist.csv";
+  fs::remove(out);
+  const Result r = run("spheres " + image_args + " --out " + out.string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_EQ(lines(r.output), 1) << r.output;
+  EXPECT_NE(r.output.find(expected_words), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
+
+TEST(Cli, HelpOnEveryCommand) {
+  for (const char* command : {"", "generate", "convert", "spheres", "sweep-spheres"}) {
+    const Result r = run(std::string(command) + " --help");
+    EXPECT_EQ(r.status, 0) << command;
+    EXPECT_NE(r.output.find("Usage"), std::string::npos) << command;
+  }
+  EXPECT_EQ(run("no-such-command").status, 2);
+  EXPECT_EQ(run("").status, 2);
+}
+
+TEST(Cli, SpheresOnTheSandstoneCase) {
+  const fs::path dir = scratch();
+  const Result r = run("spheres " + berea() + " --dims 100 100 100 --eps 0.9 --rmax 4.5 --rmin 1 --mc-samples 200000 --seed 7 --out " +
+                       (dir / "s.csv").string() + " --stats " + (dir / "s.json").string() + " --vtp " + (dir / "s.vtp").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto spheres = demfem::read_spheres_csv((dir / "s.csv").string());
+  const auto stats = demfem::read_json((dir / "s.json").string());
+  EXPECT_EQ(stats["n_final"].get<std::size_t>(), spheres.size());
+  EXPECT_EQ(stats["n_solid_voxels"].get<std::size_t>(), 784697u);
+  EXPECT_EQ(stats["n_initial"].get<std::size_t>(), 784697u);
+  EXPECT_EQ(stats["volume_loss"]["seed"].get<int>(), 7);
+  EXPECT_EQ(stats["volume_loss"]["samples"].get<int>(), 200000);
+  std::size_t histogram_total = 0;
+  for (const auto& bin : stats["radius_histogram"]) {
+    EXPECT_GE(bin["r"].get<double>(), 1.0);  // R_min = 1
+    EXPECT_LE(bin["r"].get<double>(), 4.5);  // R_max = 4.5
+    histogram_total += bin["count"].get<std::size_t>();
+  }
+  EXPECT_EQ(histogram_total, spheres.size());
+  for (const auto& s : spheres) {
+    EXPECT_EQ(s.x - std::floor(s.x), 0.5);  // centres on voxel centres
+    EXPECT_GE(s.r, 1.0);
+  }
+  EXPECT_NEAR(stats["porosity_image"].get<double>(), 0.215303, 1e-6);
+  EXPECT_GT(stats["iou"].get<double>(), 0.8);
+  EXPECT_TRUE(fs::exists(dir / "s.vtp"));
+}
+
+TEST(Cli, BadImagesGiveOneLineAndExitTwo) {
+  expect_bad_input("/nonexistent/image.raw --dims 10 10 10", "/nonexistent/image.raw");
+  expect_bad_input(berea() + " --dims 100 100 99", "bytes");
+  const std::string grey = write_bytes("grey.raw", {0, 1, 255, 0, 1, 0, 0, 1});
+  expect_bad_input(grey + " --dims 2 2 2", "not binary");
+  const std::string empty = write_bytes("empty.raw", std::vector<unsigned char>(27, 0));
+  expect_bad_input(empty + " --dims 3 3 3", "no solid");
+  expect_bad_input(berea() + " --dims 100 100 100 --eps nan", "eps");
+  expect_bad_input(berea() + " --dims 100 100 100 --rmax 0.2", "r_max");
+}
+
+TEST(Cli, ThresholdSelectsTheSolidOfAGreyImage) {
+  const std::string grey = write_bytes("grey2.raw", {0, 200, 255, 10, 130, 0, 0, 90});
+  const fs::path out = scratch() / "grey.csv";
+  const Result r = run("spheres " + grey + " --dims 2 2 2 --threshold 128 --eps 0 --mc-samples 1000 --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(demfem::read_spheres_csv(out.string()).size(), 3u);  // 200, 255, 130
+}
+
+TEST(Cli, GenerateWritesTheLatticeAndItsPredictions) {
+  const fs::path out = scratch() / "fcc40.mhd";
+  const Result r = run("generate fcc --size 40 --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("S-T"), std::string::npos);
+  EXPECT_NE(r.output.find("closes at strain 0.0783"), std::string::npos);
+  EXPECT_TRUE(fs::exists(scratch() / "fcc40.raw"));
+  EXPECT_EQ(fs::file_size(scratch() / "fcc40.raw"), 40u * 40u * 40u);
+  EXPECT_EQ(run("generate hcp --out x.mhd").status, 2);
+}
+
+TEST(Cli, SweepWritesLongCsvAndThePlotsDrawnFromIt) {
+  const fs::path dir = scratch() / "sweep";
+  fs::remove_all(dir);
+  const fs::path image = scratch() / "fcc32.mhd";
+  ASSERT_EQ(run("generate fcc --size 32 --out " + image.string()).status, 0);
+  const Result r = run("sweep-spheres " + image.string() + " --eps 0,0.5,1 --rmax 100,3 --rmin 0,1 --mc-samples 20000 --out " + dir.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream csv(dir / "sweep.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "eps,r_max,r_min,metric,radius,value");
+  int n_spheres_rows = 0;
+  double count_unlimited_eps0 = -1, count_rmax3_eps0 = -1;
+  while (std::getline(csv, line)) {
+    if (line.find(",n_spheres,") == std::string::npos) continue;
+    ++n_spheres_rows;
+    if (line.rfind("0,100,0,n_spheres,", 0) == 0) count_unlimited_eps0 = std::stod(line.substr(line.rfind(',') + 1));
+    if (line.rfind("0,3,0,n_spheres,", 0) == 0) count_rmax3_eps0 = std::stod(line.substr(line.rfind(',') + 1));
+  }
+  EXPECT_EQ(n_spheres_rows, 3 * 2 * 2);
+  EXPECT_GT(count_rmax3_eps0, count_unlimited_eps0);  // capping the radius needs more spheres
+  for (const char* png : {"fig05_spheres_vs_eps.png", "fig06_spheres_vs_eps_rmax.png", "fig07_radius_distribution.png",
+                          "fig09_spheres_vs_eps_rmin1.png", "fig10_smallest_vs_eps.png", "fig15_volume_loss.png"})
+    EXPECT_GT(fs::file_size(dir / png), 1000u) << png;
+  EXPECT_TRUE(fs::exists(dir / "sweep.json"));
+}
