@@ -39,6 +39,7 @@ add_subdirectory(dem)
 if(DEMFEM_WITH_FEM)
   add_subdirectory(fem)
 endif()
+add_subdirectory(validation)
 add_subdirectory(apps)
 add_subdirectory(bench)
 

@@ -1,0 +1,105 @@
+// Case files: the shipped cases load and agree with the generators they document; bad case
+// files fail with a message naming the key; control points in pore are moved and reported.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "demfem/common/error.hpp"
+#include "demfem/meshing/generators.hpp"
+#include "demfem/validation/case.hpp"
+
+namespace fs = std::filesystem;
+using namespace demfem;
+using namespace demfem::validation;
+
+namespace {
+
+std::string cases_dir() { return DEMFEM_CASES_DIR; }
+
+std::string write_case(const std::string& name, const std::string& text) {
+  const fs::path dir = fs::temp_directory_path() / "demfem_test_case";
+  fs::create_directories(dir);
+  const fs::path path = dir / name;
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+std::string error_of(const std::string& text) {
+  try {
+    load_case(write_case("bad.toml", text));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+const char* kMinimal = "[geometry]\nsource = \"generator\"\nlattice = \"bcc\"\nsize = 20\n";
+
+}  // namespace
+
+TEST(Case, ShippedCasesLoadAndMatchTheGeneratorDefaults) {
+  EXPECT_EQ(list_cases(cases_dir()), (std::vector<std::string>{"bcc", "fcc", "sandstone"}));
+  const Case fcc = load_case(cases_dir() + "/fcc.toml");
+  const meshing::FccRadii fcc_defaults;
+  EXPECT_EQ(fcc.geometry.fcc.corner, fcc_defaults.corner);
+  EXPECT_EQ(fcc.geometry.fcc.top_bottom_face, fcc_defaults.top_bottom_face);
+  EXPECT_EQ(fcc.geometry.fcc.side_face, fcc_defaults.side_face);
+  ASSERT_EQ(fcc.points.size(), 4u);
+  EXPECT_EQ(fcc.points[1].id, "P2");
+  EXPECT_EQ(fcc.points[1].xyz, (std::array<double, 3>{21, 50, 82}));
+  // The documented contact strains are the ones the geometry gives.
+  for (const auto& pair : meshing::lattice_pairs(meshing::fcc_sites(100), meshing::fcc_site_kinds(100))) {
+    auto it = fcc.geometry.predicted_contact_strain.find(pair.kind);
+    if (it != fcc.geometry.predicted_contact_strain.end()) {
+      EXPECT_NEAR(it->second, pair.affine_contact_strain, 5e-5) << pair.kind;
+    }
+  }
+  EXPECT_EQ(fcc.geometry.predicted_contact_strain.size(), 2u);
+  const Case bcc = load_case(cases_dir() + "/bcc.toml");
+  EXPECT_NEAR(bcc.geometry.predicted_contact_strain.at("C-C"), 0.04, 1e-12);
+  EXPECT_EQ(bcc.spheres.eps, 0.9);
+  EXPECT_EQ(*bcc.spheres.r_max, 4.5);
+  const Case sandstone = load_case(cases_dir() + "/sandstone.toml");
+  EXPECT_TRUE(fs::exists(sandstone.geometry.path));
+  EXPECT_EQ(case_image(sandstone).count_solid(), 784697u);
+  EXPECT_EQ(case_image(sandstone).voxel_size_m, 5.345e-6);
+}
+
+TEST(Case, PaperPointsLieInTheSolidOfTheLattices) {
+  for (const char* name : {"fcc", "bcc"}) {
+    const Case c = load_case(cases_dir() + "/" + name + ".toml");
+    for (const ResolvedPoint& p : resolve_points(c.points, case_image(c))) EXPECT_FALSE(p.moved) << name << " " << p.point.id;
+  }
+}
+
+TEST(Case, PointInPoreMovesToTheNearestSolidVoxel) {
+  meshing::VoxelImage image = meshing::make_image({5, 5, 5});
+  image.data[image.index(4, 2, 2)] = 1;
+  image.data[image.index(0, 0, 0)] = 1;
+  const auto resolved = resolve_points({{"A", {3.2, 2.5, 2.5}}, {"B", {4.5, 2.5, 2.5}}}, image);
+  EXPECT_TRUE(resolved[0].moved);
+  EXPECT_EQ(resolved[0].point.xyz, (std::array<double, 3>{4.5, 2.5, 2.5}));
+  EXPECT_NEAR(resolved[0].moved_by, 1.3, 1e-12);
+  EXPECT_EQ(resolved[0].requested, (std::array<double, 3>{3.2, 2.5, 2.5}));
+  EXPECT_FALSE(resolved[1].moved);
+  EXPECT_THROW(resolve_points({{"C", {6, 0, 0}}}, image), InputError);
+}
+
+TEST(Case, BadCaseFilesNameTheProblem) {
+  EXPECT_NE(error_of("colour = 3\n" + std::string(kMinimal)).find("unknown key colour"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[spheres]\nepsilon = 0.9\n").find("unknown key spheres.epsilon"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[spheres]\neps = nan\n").find("eps"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[spheres]\neps = -1\n").find("eps"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[spheres]\neps = \"big\"\n").find("spheres.eps must be a number"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[points]\nP1 = [1, 2, 30]\n").find("outside the image box"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[points]\nP1 = [1, 2]\n").find("three coordinates"), std::string::npos);
+  EXPECT_NE(error_of("[geometry]\nsource = \"file\"\npath = \"nothing.raw\"\n").find("does not exist"), std::string::npos);
+  EXPECT_NE(error_of("[geometry]\nsource = \"generator\"\nlattice = \"hcp\"\n").find("fcc"), std::string::npos);
+  EXPECT_NE(error_of("name = \"x\"\n").find("[geometry]"), std::string::npos);
+  EXPECT_NE(error_of("[geometry\n").find("bad.toml:"), std::string::npos);
+  EXPECT_NE(error_of("dem = 3\n" + std::string(kMinimal)).find("dem must be a table"), std::string::npos);
+  EXPECT_THROW(load_case("/nonexistent/case.toml"), InputError);
+  EXPECT_EQ(load_case(write_case("ok.toml", std::string(kMinimal) + "[dem]\n[fem]\n")).geometry.size, 20);
+}

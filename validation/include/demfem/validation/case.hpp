@@ -1,0 +1,61 @@
+#pragma once
+// A validation case (cases/<name>.toml): where the voxel solid comes from, the control points and
+// the sphere-model parameters. Tables owned by other modules ([dem], [fem], [mesh], [loading],
+// [tolerances]) are only checked for being tables here; each module validates its own keys.
+#include <array>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "demfem/meshing/generators.hpp"
+#include "demfem/meshing/image.hpp"
+#include "demfem/meshing/sphere_model.hpp"
+
+namespace demfem::validation {
+
+struct GeometrySpec {
+  enum class Source { kGenerator, kFile } source = Source::kGenerator;
+  std::string lattice;                 // generator: "fcc" or "bcc"
+  int size = 100;                      // generator: unit-cell edge in voxels
+  meshing::FccRadii fcc;
+  meshing::BccRadii bcc;
+  std::string path;                    // file: absolute after loading
+  meshing::ReadOptions read;           // file: dims and phase selection
+  double voxel_size_m = 0;             // 0 = unknown
+  std::map<std::string, double> predicted_contact_strain;
+};
+
+struct ControlPoint {
+  std::string id;
+  std::array<double, 3> xyz{};
+};
+
+struct Case {
+  std::string name;
+  std::string file;                    // the case file it came from
+  GeometrySpec geometry;
+  std::vector<ControlPoint> points;    // in file order
+  meshing::SphereModelParams spheres;
+};
+
+/// Loads and checks a case file: unknown keys, wrong types, a missing image, a NaN or negative
+/// parameter, a point outside the image box are InputErrors naming the key.
+Case load_case(const std::string& path);
+
+/// The voxel image of a case (generated or read).
+meshing::VoxelImage case_image(const Case& c);
+
+/// A control point resolved against the solid: the voxel it lies in, or the nearest solid voxel
+/// when it lies in pore (moved = true, with the distance moved).
+struct ResolvedPoint {
+  ControlPoint point;                  // possibly moved to the centre of the nearest solid voxel
+  std::array<double, 3> requested{};
+  bool moved = false;
+  double moved_by = 0;
+};
+std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid);
+
+/// The cases shipped in a folder (every *.toml), sorted by name.
+std::vector<std::string> list_cases(const std::string& folder);
+
+}  // namespace demfem::validation

@@ -1,0 +1,256 @@
+#include "demfem/validation/case.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <set>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "demfem/common/error.hpp"
+
+namespace demfem::validation {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Reads typed values from one TOML table and refuses keys nobody asked for.
+class TableReader {
+ public:
+  TableReader(const toml::table& table, std::string where) : table_(table), where_(std::move(where)) {}
+
+  const toml::node* find(const std::string& key) {
+    seen_.insert(key);
+    return table_.get(key);
+  }
+  double number(const std::string& key, double fallback) {
+    const toml::node* node = find(key);
+    if (!node) return fallback;
+    if (auto v = node->value<double>()) return require_finite(name(key), *v);
+    throw InputError(fmt::format("{} must be a number", name(key)));
+  }
+  std::string string(const std::string& key, const std::string& fallback) {
+    const toml::node* node = find(key);
+    if (!node) return fallback;
+    if (auto v = node->value<std::string>()) return *v;
+    throw InputError(fmt::format("{} must be a string", name(key)));
+  }
+  std::vector<double> numbers(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return {};
+    const toml::array* array = node->as_array();
+    if (!array) throw InputError(fmt::format("{} must be an array of numbers", name(key)));
+    std::vector<double> out;
+    for (const toml::node& item : *array) {
+      auto v = item.value<double>();
+      if (!v) throw InputError(fmt::format("{} must be an array of numbers", name(key)));
+      out.push_back(require_finite(name(key), *v));
+    }
+    return out;
+  }
+  const toml::table* table(const std::string& key) {
+    const toml::node* node = find(key);
+    if (!node) return nullptr;
+    if (!node->as_table()) throw InputError(fmt::format("{} must be a table", name(key)));
+    return node->as_table();
+  }
+  /// Throws for the first key that was never looked up.
+  void reject_unknown() const {
+    for (const auto& [key, node] : table_)
+      if (!seen_.count(std::string(key.str()))) throw InputError(fmt::format("unknown key {}", name(std::string(key.str()))));
+  }
+  std::string name(const std::string& key) const { return where_.empty() ? key : where_ + "." + key; }
+
+ private:
+  const toml::table& table_;
+  std::string where_;
+  std::set<std::string> seen_;
+};
+
+GeometrySpec read_geometry(const toml::table& table, const fs::path& case_dir) {
+  TableReader r(table, "geometry");
+  GeometrySpec g;
+  const std::string source = r.string("source", "");
+  g.voxel_size_m = r.number("voxel_size_m", 0);
+  require_non_negative("geometry.voxel_size_m", g.voxel_size_m);
+  if (source == "generator") {
+    g.source = GeometrySpec::Source::kGenerator;
+    g.lattice = r.string("lattice", "");
+    const double size = r.number("size", 100);
+    if (size != std::floor(size) || size < 4) throw InputError("geometry.size must be an integer >= 4");
+    g.size = int(size);
+    if (g.lattice == "fcc") {
+      g.fcc.corner = r.number("corner_radius", g.fcc.corner);
+      g.fcc.top_bottom_face = r.number("top_bottom_face_radius", g.fcc.top_bottom_face);
+      g.fcc.side_face = r.number("side_face_radius", g.fcc.side_face);
+    } else if (g.lattice == "bcc") {
+      g.bcc.corner = r.number("corner_radius", g.bcc.corner);
+      g.bcc.centre = r.number("centre_radius", g.bcc.centre);
+    } else {
+      throw InputError(fmt::format("geometry.lattice must be \"fcc\" or \"bcc\", got \"{}\"", g.lattice));
+    }
+  } else if (source == "file") {
+    g.source = GeometrySpec::Source::kFile;
+    const std::string path = r.string("path", "");
+    if (path.empty()) throw InputError("geometry.path is missing");
+    g.path = fs::path(path).is_absolute() ? path : (case_dir / path).string();
+    if (!fs::exists(g.path)) throw InputError(fmt::format("geometry.path: {} does not exist", g.path));
+    const std::vector<double> dims = r.numbers("dims");
+    if (!dims.empty()) {
+      if (dims.size() != 3) throw InputError("geometry.dims needs three values [nx, ny, nz]");
+      meshing::Dims d{};
+      for (int a = 0; a < 3; ++a) {
+        if (dims[a] != std::floor(dims[a]) || dims[a] < 1) throw InputError("geometry.dims must be positive integers");
+        d[a] = std::int64_t(dims[a]);
+      }
+      g.read.dims = d;
+    }
+    for (double v : r.numbers("solid")) {
+      if (v != std::floor(v) || v < 0 || v > 255) throw InputError("geometry.solid values must be integers 0-255");
+      g.read.phase.solid_values.push_back(int(v));
+    }
+    if (r.find("threshold")) g.read.phase.threshold = r.number("threshold", 0);
+  } else {
+    throw InputError(fmt::format("geometry.source must be \"generator\" or \"file\", got \"{}\"", source));
+  }
+  if (const toml::table* predicted = r.table("predicted_contact_strain")) {
+    TableReader p(*predicted, "geometry.predicted_contact_strain");
+    for (const auto& [key, node] : *predicted) {
+      const std::string k(key.str());
+      g.predicted_contact_strain[k] = p.number(k, 0);
+    }
+  }
+  r.reject_unknown();
+  return g;
+}
+
+meshing::SphereModelParams read_spheres(const toml::table& table) {
+  TableReader r(table, "spheres");
+  meshing::SphereModelParams s;
+  s.eps = r.number("eps", s.eps);
+  if (r.find("r_max")) s.r_max = r.number("r_max", 0);
+  if (r.find("r_min")) s.r_min = r.number("r_min", 0);
+  const std::string outside = r.string("outside", "void");
+  if (outside != "void" && outside != "solid") throw InputError("spheres.outside must be \"void\" or \"solid\"");
+  s.outside = outside == "void" ? meshing::OutsideIs::kVoid : meshing::OutsideIs::kSolid;
+  r.reject_unknown();
+  try {
+    s.validate();
+  } catch (const InputError& e) {
+    throw InputError(std::string("spheres.") + e.what());
+  }
+  return s;
+}
+
+meshing::Dims case_dims(const GeometrySpec& g) {
+  if (g.source == GeometrySpec::Source::kGenerator) return {g.size, g.size, g.size};
+  return g.read.dims.value_or(meshing::Dims{0, 0, 0});
+}
+
+}  // namespace
+
+Case load_case(const std::string& path) {
+  if (!fs::exists(path)) throw InputError(fmt::format("case file {} does not exist", path));
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
+  }
+  try {
+    TableReader r(root, "");
+    Case c;
+    c.file = path;
+    c.name = r.string("name", fs::path(path).stem().string());
+    r.string("description", "");
+    const toml::table* geometry = r.table("geometry");
+    if (!geometry) throw InputError("the [geometry] table is missing");
+    c.geometry = read_geometry(*geometry, fs::path(path).parent_path());
+    if (const toml::table* spheres = r.table("spheres")) c.spheres = read_spheres(*spheres);
+    const meshing::Dims dims = case_dims(c.geometry);
+    if (const toml::table* points = r.table("points")) {
+      TableReader p(*points, "points");
+      for (const auto& [key, node] : *points) {
+        const std::string id(key.str());
+        const std::vector<double> xyz = p.numbers(id);
+        if (xyz.size() != 3) throw InputError(fmt::format("points.{} needs three coordinates [x, y, z]", id));
+        for (int a = 0; a < 3; ++a)
+          if (dims[a] > 0 && (xyz[a] < 0 || xyz[a] > double(dims[a])))
+            throw InputError(fmt::format("points.{} = [{}, {}, {}] lies outside the image box [0,{}]x[0,{}]x[0,{}]", id, xyz[0],
+                                         xyz[1], xyz[2], dims[0], dims[1], dims[2]));
+        c.points.push_back({id, {xyz[0], xyz[1], xyz[2]}});
+      }
+    }
+    // Tables that belong to other modules: they read and check their own keys.
+    for (const char* owned : {"dem", "fem", "mesh", "loading", "tolerances"}) r.table(owned);
+    r.reject_unknown();
+    return c;
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", path, e.what()));
+  }
+}
+
+meshing::VoxelImage case_image(const Case& c) {
+  const GeometrySpec& g = c.geometry;
+  meshing::VoxelImage image;
+  if (g.source == GeometrySpec::Source::kGenerator) {
+    image = meshing::rasterize_lattice(g.lattice == "fcc" ? meshing::fcc_sites(g.size, g.fcc) : meshing::bcc_sites(g.size, g.bcc),
+                                       g.size);
+  } else {
+    image = meshing::read_image(g.path, g.read);
+  }
+  if (g.voxel_size_m > 0) image.voxel_size_m = g.voxel_size_m;
+  return image;
+}
+
+std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid) {
+  if (solid.count_solid() == 0) throw InputError("the solid is empty: no control point can be placed");
+  std::vector<ResolvedPoint> out;
+  for (const ControlPoint& p : points) {
+    ResolvedPoint r;
+    r.point = p;
+    r.requested = p.xyz;
+    std::int64_t v[3];
+    for (int a = 0; a < 3; ++a) {
+      if (p.xyz[a] < 0 || p.xyz[a] > double(solid.dims[a]))
+        throw InputError(fmt::format("point {} lies outside the image box", p.id));
+      v[a] = std::min<std::int64_t>(solid.dims[a] - 1, std::int64_t(std::floor(p.xyz[a])));
+    }
+    if (!solid.solid(v[0], v[1], v[2])) {
+      // Nearest solid voxel centre (ties: smallest linear index), by a scan of the image: a
+      // handful of points per case, so the O(N) search is cheaper than any index.
+      double best = std::numeric_limits<double>::infinity();
+      std::array<double, 3> best_centre{};
+      for (std::int64_t k = 0; k < solid.nz(); ++k)
+        for (std::int64_t j = 0; j < solid.ny(); ++j)
+          for (std::int64_t i = 0; i < solid.nx(); ++i) {
+            if (!solid.solid(i, j, k)) continue;
+            const double dx = i + 0.5 - p.xyz[0], dy = j + 0.5 - p.xyz[1], dz = k + 0.5 - p.xyz[2];
+            const double d2 = dx * dx + dy * dy + dz * dz;
+            if (d2 < best) {
+              best = d2;
+              best_centre = {i + 0.5, j + 0.5, k + 0.5};
+            }
+          }
+      r.point.xyz = best_centre;
+      r.moved = true;
+      r.moved_by = std::sqrt(best);
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<std::string> list_cases(const std::string& folder) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec))
+    if (entry.path().extension() == ".toml") names.push_back(entry.path().stem().string());
+  if (ec) throw InputError(fmt::format("cannot list cases in {}: {}", folder, ec.message()));
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+}  // namespace demfem::validation
