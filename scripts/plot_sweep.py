@@ -66,25 +66,16 @@ def main(csv_path, out_dir):
                metric="n_smallest")
 
     shown_eps = [e for e in (0.0, 0.5, 0.9, 1.5, 2.0) if e in eps_values] or eps_values[:5]
-    fig, axes = plt.subplots(1, len(r_maxes), figsize=(4 * len(r_maxes), 3.8), squeeze=False, sharey=True)
-    for ax, r_max in zip(axes[0], r_maxes):
+
+    def radius_distribution(ax, r_max):
         counts = data.get(("radius_count", r_max, none), {})
         for eps in shown_eps:
             radii = sorted(r for (e, r) in counts if e == eps)
             ax.plot(radii, [counts[(eps, r)] for r in radii], marker="o", ms=3, label=f"ε = {eps:g}")
         ax.set_yscale("log")
         ax.set_xlabel("sphere radius [voxels]")
-        ax.set_title(label_rmax(r_max, max(r_maxes)))
-        ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("number of spheres")
-    axes[0][-1].legend()
-    fig.suptitle("Radius distribution (Fig. 7)")
-    fig.tight_layout()
-    fig.savefig(f"{out_dir}/fig07_radius_distribution.png", dpi=120)
-    plt.close(fig)
 
-    fig, axes = plt.subplots(1, len(r_maxes), figsize=(4 * len(r_maxes), 3.8), squeeze=False, sharey=True)
-    for ax, r_max in zip(axes[0], r_maxes):
+    def volume_loss(ax, r_max):
         for r_min in r_mins:
             xs, ys = series(data, "volume_loss", r_max, r_min)
             _, se = series(data, "volume_loss_se", r_max, r_min)
@@ -92,13 +83,25 @@ def main(csv_path, out_dir):
                         label="no R_min" if r_min == 0 else f"R_min = {r_min:g}")
         ax.axhline(5, color="grey", ls="--", lw=0.8)
         ax.set_xlabel("relaxation ε")
+
+    panels_per_rmax(r_maxes, radius_distribution, "number of spheres", "Radius distribution (Fig. 7)",
+                    f"{out_dir}/fig07_radius_distribution.png")
+    panels_per_rmax(r_maxes, volume_loss, "volume loss [%] (±2 s.e.)", "Volume loss (Fig. 15)",
+                    f"{out_dir}/fig15_volume_loss.png")
+
+
+def panels_per_rmax(r_maxes, draw, ylabel, title, path):
+    """One panel per R_max, drawn by draw(ax, r_max), sharing the y axis."""
+    fig, axes = plt.subplots(1, len(r_maxes), figsize=(4 * len(r_maxes), 3.8), squeeze=False, sharey=True)
+    for ax, r_max in zip(axes[0], r_maxes):
+        draw(ax, r_max)
         ax.set_title(label_rmax(r_max, max(r_maxes)))
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("volume loss [%] (±2 s.e.)")
+    axes[0][0].set_ylabel(ylabel)
     axes[0][-1].legend()
-    fig.suptitle("Volume loss (Fig. 15)")
+    fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(f"{out_dir}/fig15_volume_loss.png", dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
 

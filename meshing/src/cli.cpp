@@ -13,6 +13,7 @@
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/meshing/generators.hpp"
 #include "demfem/meshing/image_cli.hpp"
+#include "demfem/meshing/solid_cleaning.hpp"
 #include "demfem/meshing/sphere_report.hpp"
 
 namespace demfem::meshing {
@@ -77,6 +78,7 @@ void add_spheres(CLI::App& app, int& exit_code) {
     SphereModelParams params;
     double r_max = 0, r_min = 0;
     bool outside_solid = false;
+    bool clean = false;
     FidelityOptions fidelity;
     std::string out, stats, vtp;
   };
@@ -87,6 +89,8 @@ void add_spheres(CLI::App& app, int& exit_code) {
   cmd->add_option("--rmax", args->r_max, "largest sphere radius (cut to k + 0.5)");
   cmd->add_option("--rmin", args->r_min, "drop kept spheres with r < RMIN");
   cmd->add_flag("--outside-solid", args->outside_solid, "treat the region outside the image as solid");
+  cmd->add_flag("--clean", args->clean,
+                "keep only the solid that connects the loaded faces z = 0 and z = nz (the rule both models share)");
   cmd->add_option("--mc-samples", args->fidelity.mc_samples, "Monte Carlo points for the volume loss")->capture_default_str();
   cmd->add_option("--seed", args->fidelity.seed, "Monte Carlo seed")->capture_default_str();
   cmd->add_option("--out", args->out, "sphere CSV (x,y,z,r in voxel units)")->required();
@@ -98,10 +102,20 @@ void add_spheres(CLI::App& app, int& exit_code) {
     if (cmd->count("--rmin")) params.r_min = args->r_min;
     params.outside = args->outside_solid ? OutsideIs::kSolid : OutsideIs::kVoid;
     params.validate();
-    const VoxelImage image = args->image.read();
+    VoxelImage image = args->image.read();
+    nlohmann::json cleaning;
+    if (args->clean) {
+      CleanedSolid cleaned = clean_solid(image);
+      cleaning = to_json(cleaned.report);
+      image = std::move(cleaned.image);
+    }
     const SphereRun run = run_sphere_model(image, params, args->fidelity);
     write_spheres_csv(args->out, run.spheres);
-    if (!args->stats.empty()) write_json(args->stats, sphere_stats_json(image, params, args->fidelity, run));
+    if (!args->stats.empty()) {
+      nlohmann::json stats = sphere_stats_json(image, params, args->fidelity, run);
+      if (args->clean) stats["solid_cleaning"] = cleaning;
+      write_json(args->stats, stats);
+    }
     if (!args->vtp.empty()) write_spheres_vtp(args->vtp, run.spheres);
     std::cout << fmt::format(
         "{} solid voxels -> {} spheres (eps {}), volume loss {:.4f} ± {:.4f}, IoU {:.4f}, {:.3f} s model + {:.3f} s fidelity\n",

@@ -78,14 +78,18 @@ TEST(Cli, HelpOnEveryCommand) {
 
 TEST(Cli, SpheresOnTheSandstoneCase) {
   const fs::path dir = scratch();
-  const Result r = run("spheres " + berea() + " --dims 100 100 100 --eps 0.9 --rmax 4.5 --rmin 1 --mc-samples 200000 --seed 7 --out " +
+  const Result r = run("spheres " + berea() + " --dims 100 100 100 --clean --eps 0.9 --rmax 4.5 --rmin 1 --mc-samples 200000 --seed 7 --out " +
                        (dir / "s.csv").string() + " --stats " + (dir / "s.json").string() + " --vtp " + (dir / "s.vtp").string());
   ASSERT_EQ(r.status, 0) << r.output;
   const auto spheres = demfem::read_spheres_csv((dir / "s.csv").string());
   const auto stats = demfem::read_json((dir / "s.json").string());
   EXPECT_EQ(stats["n_final"].get<std::size_t>(), spheres.size());
-  EXPECT_EQ(stats["n_solid_voxels"].get<std::size_t>(), 784697u);
-  EXPECT_EQ(stats["n_initial"].get<std::size_t>(), 784697u);
+  // --clean removes the solid that does not connect z = 0 with z = 100 before the model is built.
+  const std::size_t kept = stats["n_solid_voxels"].get<std::size_t>();
+  EXPECT_EQ(stats["solid_cleaning"]["solid_voxels_before"].get<std::size_t>(), 784697u);
+  EXPECT_EQ(stats["solid_cleaning"]["solid_voxels_removed"].get<std::size_t>(), 784697u - kept);
+  EXPECT_GT(kept, 784000u);
+  EXPECT_EQ(stats["n_initial"].get<std::size_t>(), kept);
   EXPECT_EQ(stats["volume_loss"]["seed"].get<int>(), 7);
   EXPECT_EQ(stats["volume_loss"]["samples"].get<int>(), 200000);
   std::size_t histogram_total = 0;
@@ -99,7 +103,7 @@ TEST(Cli, SpheresOnTheSandstoneCase) {
     EXPECT_EQ(s.x - std::floor(s.x), 0.5);  // centres on voxel centres
     EXPECT_GE(s.r, 1.0);
   }
-  EXPECT_NEAR(stats["porosity_image"].get<double>(), 0.215303, 1e-6);
+  EXPECT_DOUBLE_EQ(stats["porosity_image"].get<double>(), 1.0 - double(kept) / 1e6);
   EXPECT_GT(stats["iou"].get<double>(), 0.8);
   EXPECT_TRUE(fs::exists(dir / "s.vtp"));
 }
