@@ -100,6 +100,15 @@ TEST(Case, BadCaseFilesNameTheProblem) {
   EXPECT_NE(error_of("name = \"x\"\n").find("[geometry]"), std::string::npos);
   EXPECT_NE(error_of("[geometry\n").find("bad.toml:"), std::string::npos);
   EXPECT_NE(error_of("dem = 3\n" + std::string(kMinimal)).find("dem must be a table"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[loading]\nstrains = [0, -0.01]\n").find("negative strain"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[loading]\nstrains = [0, 0.02, 0.01]\n").find("increase"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[loading]\nboundary = \"glued\"\n").find("roller"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[tolerances]\nrms = 0.1\n").find("unknown key tolerances.rms"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[section]\naxis = \"w\"\n").find("section.axis"), std::string::npos);
   EXPECT_THROW(load_case("/nonexistent/case.toml"), InputError);
-  EXPECT_EQ(load_case(write_case("ok.toml", std::string(kMinimal) + "[dem]\n[fem]\n")).geometry.size, 20);
+  const Case ok = load_case(write_case("ok.toml", std::string(kMinimal) + "[dem]\n[fem]\n"));
+  EXPECT_EQ(ok.geometry.size, 20);
+  ASSERT_EQ(ok.loading.strains.size(), 21u);  // the default 0, 0.005, ..., 0.1
+  EXPECT_NEAR(ok.loading.strains.back(), 0.1, 1e-15);
+  EXPECT_EQ(ok.loading.boundary, "roller");
 }

@@ -144,6 +144,50 @@ meshing::SphereModelParams read_spheres(const toml::table& table) {
   return s;
 }
 
+LoadingSpec read_loading(const toml::table* table) {
+  LoadingSpec l;
+  for (int i = 0; i <= 20; ++i) l.strains.push_back(0.005 * i);
+  if (!table) return l;
+  TableReader r(*table, "loading");
+  if (r.find("strains")) {
+    l.strains = r.numbers("strains");
+    if (l.strains.empty()) throw InputError("loading.strains is empty");
+    for (std::size_t i = 0; i < l.strains.size(); ++i) {
+      if (l.strains[i] < 0) throw InputError(fmt::format("loading.strains: negative strain {} (compression is positive)", l.strains[i]));
+      if (l.strains[i] >= 1) throw InputError(fmt::format("loading.strains: strain {} is not below 1", l.strains[i]));
+      if (i > 0 && l.strains[i] <= l.strains[i - 1]) throw InputError("loading.strains must increase");
+    }
+  }
+  l.boundary = r.string("boundary", l.boundary);
+  if (l.boundary != "roller" && l.boundary != "clamped")
+    throw InputError(fmt::format("loading.boundary must be \"roller\" or \"clamped\", got \"{}\"", l.boundary));
+  r.reject_unknown();
+  return l;
+}
+
+Tolerances read_tolerances(const toml::table* table) {
+  Tolerances t;
+  if (!table) return t;
+  TableReader r(*table, "tolerances");
+  t.pre_contact_rel_rms_uz = r.number("pre_contact_rel_rms_uz", -1);
+  t.rel_rms_uz = r.number("rel_rms_uz", -1);
+  t.max_abs_uz = r.number("max_abs_uz", -1);
+  r.reject_unknown();
+  return t;
+}
+
+SectionSpec read_section(const toml::table* table) {
+  SectionSpec s;
+  if (!table) return s;
+  TableReader r(*table, "section");
+  const std::string axis = r.string("axis", "y");
+  if (axis != "x" && axis != "y" && axis != "z") throw InputError("section.axis must be \"x\", \"y\" or \"z\"");
+  s.axis = axis[0] - 'x';
+  s.position = r.number("position", -1);
+  r.reject_unknown();
+  return s;
+}
+
 meshing::Dims case_dims(const GeometrySpec& g) {
   if (g.source == GeometrySpec::Source::kGenerator) return {g.size, g.size, g.size};
   return g.read.dims.value_or(meshing::Dims{0, 0, 0});
@@ -183,8 +227,13 @@ Case load_case(const std::string& path) {
         c.points.push_back({id, {xyz[0], xyz[1], xyz[2]}});
       }
     }
+    c.loading = read_loading(r.table("loading"));
+    c.tolerances = read_tolerances(r.table("tolerances"));
+    c.section = read_section(r.table("section"));
+    if (c.section.position >= 0 && dims[c.section.axis] > 0 && c.section.position > double(dims[c.section.axis]))
+      throw InputError("section.position lies outside the image box");
     // Tables that belong to other modules: they read and check their own keys.
-    for (const char* owned : {"dem", "fem", "mesh", "loading", "tolerances"}) r.table(owned);
+    for (const char* owned : {"dem", "fem", "mesh", "quick"}) r.table(owned);
     r.reject_unknown();
     return c;
   } catch (const InputError& e) {

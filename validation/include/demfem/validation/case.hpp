@@ -30,12 +30,34 @@ struct ControlPoint {
   std::array<double, 3> xyz{};
 };
 
+/// [loading]: the strain levels both models are compared at and the plate boundary condition.
+struct LoadingSpec {
+  std::vector<double> strains;         // default 0, 0.005, ..., 0.1; non-negative, increasing
+  std::string boundary = "roller";     // "roller" (DESIGN.md §5 default) or "clamped"
+};
+
+/// [tolerances]: the pass criteria; an unset figure is reported but not judged.
+struct Tolerances {
+  double pre_contact_rel_rms_uz = -1;
+  double rel_rms_uz = -1;
+  double max_abs_uz = -1;
+};
+
+/// [section]: the cross-section of section_uz.png, the plane axis = position (voxel units).
+struct SectionSpec {
+  int axis = 1;                        // 0 x, 1 y, 2 z
+  double position = -1;                // negative: the middle of the image
+};
+
 struct Case {
   std::string name;
   std::string file;                    // the case file it came from
   GeometrySpec geometry;
   std::vector<ControlPoint> points;    // in file order
   meshing::SphereModelParams spheres;
+  LoadingSpec loading;
+  Tolerances tolerances;
+  SectionSpec section;
 };
 
 /// Loads and checks a case file: unknown keys, wrong types, a missing image, a NaN or negative

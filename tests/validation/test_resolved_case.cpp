@@ -1,0 +1,63 @@
+// --quick and --set act on the case document itself; the resolved file is what every module reads.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "demfem/common/error.hpp"
+#include "demfem/validation/case.hpp"
+#include "demfem/validation/resolved_case.hpp"
+
+namespace fs = std::filesystem;
+using namespace demfem;
+using namespace demfem::validation;
+
+namespace {
+
+fs::path dir() {
+  const fs::path d = fs::temp_directory_path() / "demfem_test_resolved";
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace
+
+TEST(ResolvedCase, QuickThenSetOverridesAndPathsBecomeAbsolute) {
+  const std::string out = (dir() / "sandstone.resolved.toml").string();
+  write_resolved_case(std::string(DEMFEM_CASES_DIR) + "/sandstone.toml", true,
+                      {"spheres.eps=0.5", "loading.strains=[0, 0.01]", "loading.boundary=clamped", "dem.new_table_key=1"}, out);
+  const Case c = [&] {
+    // dem.* is checked by the DEM module, not here: load_case accepts any [dem] table.
+    return load_case(out);
+  }();
+  EXPECT_EQ(c.spheres.eps, 0.5);
+  EXPECT_EQ(c.loading.strains, (std::vector<double>{0, 0.01}));
+  EXPECT_EQ(c.loading.boundary, "clamped");
+  EXPECT_TRUE(fs::path(c.geometry.path).is_absolute());
+  EXPECT_TRUE(fs::exists(c.geometry.path));
+}
+
+TEST(ResolvedCase, QuickTableMergesOnlyWithQuick) {
+  const fs::path src = dir() / "q.toml";
+  std::ofstream(src) << "[geometry]\nsource = \"generator\"\nlattice = \"fcc\"\nsize = 40\n"
+                        "[spheres]\neps = 0.9\n[quick]\nspheres.eps = 0.3\n\"loading.strains\" = [0, 0.02]\n";
+  const std::string out = (dir() / "q.resolved.toml").string();
+  write_resolved_case(src.string(), false, {}, out);
+  EXPECT_EQ(load_case(out).spheres.eps, 0.9);
+  write_resolved_case(src.string(), true, {}, out);
+  const Case quick = load_case(out);
+  EXPECT_EQ(quick.spheres.eps, 0.3);
+  EXPECT_EQ(quick.loading.strains, (std::vector<double>{0, 0.02}));
+}
+
+TEST(ResolvedCase, MalformedAssignmentsAreRefused) {
+  const std::string src = std::string(DEMFEM_CASES_DIR) + "/fcc.toml";
+  const std::string out = (dir() / "bad.toml").string();
+  EXPECT_THROW(write_resolved_case(src, false, {"spheres.eps"}, out), InputError);
+  EXPECT_THROW(write_resolved_case(src, false, {"=3"}, out), InputError);
+  EXPECT_THROW(write_resolved_case(src, false, {"spheres=3"}, out), InputError);        // replaces a table
+  EXPECT_THROW(write_resolved_case(src, false, {"name.x=3"}, out), InputError);         // name is a value
+  EXPECT_THROW(write_resolved_case("/nonexistent.toml", false, {}, out), InputError);
+  write_resolved_case(src, false, {"spheres.epsilon=0.5"}, out);  // written, but load_case names the key
+  EXPECT_THROW(load_case(out), InputError);
+}

@@ -1,0 +1,118 @@
+#include "demfem/validation/resolved_case.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "demfem/common/error.hpp"
+
+namespace demfem::validation {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Parses a TOML value; a bare word that is not TOML becomes a string.
+toml::node_view<toml::node> parse_value(toml::table& holder, const std::string& text) {
+  try {
+    holder = toml::parse("value = " + text);
+  } catch (const toml::parse_error&) {
+    try {
+      holder = toml::parse("value = \"" + text + "\"");
+    } catch (const toml::parse_error&) {
+      throw InputError(fmt::format("cannot read the value '{}'", text));
+    }
+  }
+  return holder["value"];
+}
+
+void set_dotted(toml::table& root, const std::string& key, const toml::node& value) {
+  toml::table* table = &root;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty()) throw InputError(fmt::format("malformed key '{}'", key));
+    if (dot == std::string::npos) {
+      if (const toml::node* existing = table->get(part); existing && existing->is_table())
+        throw InputError(fmt::format("'{}' is a table, not a value", key));
+      table->insert_or_assign(part, value);
+      return;
+    }
+    toml::node* next = table->get(part);
+    if (!next) {
+      table->insert_or_assign(part, toml::table{});
+      next = table->get(part);
+    }
+    if (!next->is_table()) throw InputError(fmt::format("'{}' is not a table in '{}'", part, key));
+    table = next->as_table();
+    start = dot + 1;
+  }
+}
+
+/// Deep merge: sub-tables of `overrides` merge into the matching tables of `target`; values (and
+/// quoted dotted keys such as "mesh.facet_size") replace.
+void merge(toml::table& target, const toml::table& overrides) {
+  for (const auto& [key_view, value] : overrides) {
+    const std::string key(key_view.str());
+    if (const toml::table* sub = value.as_table()) {
+      toml::node* existing = target.get(key);
+      if (!existing) {
+        target.insert_or_assign(key, toml::table{});
+        existing = target.get(key);
+      }
+      if (!existing->is_table()) throw InputError(fmt::format("'{}' is a value, not a table", key));
+      merge(*existing->as_table(), *sub);
+    } else {
+      set_dotted(target, key, value);
+    }
+  }
+}
+
+}  // namespace
+
+void write_resolved_case(const std::string& case_path, bool quick, const std::vector<std::string>& assignments,
+                         const std::string& out_path) {
+  if (!fs::exists(case_path)) throw InputError(fmt::format("case file {} does not exist", case_path));
+  toml::table root;
+  try {
+    root = toml::parse_file(case_path);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}: {}", case_path, e.source().begin.line, e.description()));
+  }
+  // Paths in the case are relative to the case file; the resolved file lives elsewhere.
+  if (toml::table* geometry = root["geometry"].as_table())
+    if (auto path = (*geometry)["path"].value<std::string>(); path && fs::path(*path).is_relative())
+      geometry->insert_or_assign("path", fs::absolute(fs::path(case_path).parent_path() / *path).lexically_normal().string());
+  if (const toml::node* quick_node = root.get("quick")) {
+    const toml::table* quick_table = quick_node->as_table();
+    if (!quick_table) throw InputError(fmt::format("{}: quick must be a table", case_path));
+    if (quick) {
+      const toml::table copy = *quick_table;
+      try {
+        merge(root, copy);
+      } catch (const InputError& e) {
+        throw InputError(fmt::format("{}: [quick]: {}", case_path, e.what()));
+      }
+    }
+    root.erase("quick");
+  }
+  for (const std::string& assignment : assignments) {
+    const std::size_t eq = assignment.find('=');
+    if (eq == std::string::npos || eq == 0) throw InputError(fmt::format("--set needs key=value, got '{}'", assignment));
+    toml::table holder;
+    const auto value = parse_value(holder, assignment.substr(eq + 1));
+    try {
+      set_dotted(root, assignment.substr(0, eq), *value.node());
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("--set {}: {}", assignment, e.what()));
+    }
+  }
+  std::ofstream out(out_path);
+  if (!out) throw InputError(fmt::format("cannot write {}", out_path));
+  out << "# resolved from " << fs::absolute(case_path).string() << (quick ? " with [quick]" : "") << "\n" << root << "\n";
+  if (!out) throw InputError(fmt::format("cannot write {}", out_path));
+}
+
+}  // namespace demfem::validation
