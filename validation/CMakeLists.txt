@@ -5,3 +5,7 @@ add_library(demfem_validation ${VALIDATION_SOURCES})
 target_include_directories(demfem_validation PUBLIC include)
 target_link_libraries(demfem_validation PUBLIC demfem_meshing PRIVATE PkgConfig::TOMLPP)
 demfem_warnings(demfem_validation)
+
+if(DEMFEM_WITH_FEM)
+  add_subdirectory(pipeline)
+endif()

@@ -1,0 +1,74 @@
+// validate fcc|bcc|sandstone|all|list: the automatic DEM-FEM comparison (DESIGN.md §6).
+// Exit status: 0 pass, 1 ran but outside tolerance, 2 bad input or usage, 3 run failed.
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
+#include "demfem/fem/mpi.hpp"
+#include "demfem/validation/case.hpp"
+#include "pipeline.hpp"
+
+namespace fs = std::filesystem;
+using namespace demfem;
+
+namespace {
+
+/// A case is a name in the cases folder or a path to a .toml file.
+std::string case_file(const std::string& cases_dir, const std::string& name) {
+  if (fs::path(name).extension() == ".toml") return name;
+  const std::string path = cases_dir + "/" + name + ".toml";
+  if (!fs::exists(path))
+    throw InputError(fmt::format("no case '{}' in {} (validate list shows the cases)", name, cases_dir));
+  return path;
+}
+
+/// First comment line of a case file: its one-line description.
+std::string description(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  return line.rfind("# ", 0) == 0 ? line.substr(2) : line;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  fem::MpiSession mpi(argc, argv);
+  return run_guarded("validate", [&]() -> int {
+    CLI::App app{"validate " + demfem_version() + ": build the DEM and FEM models of a case, load both, compare them"};
+    std::string which, out, cases_dir = DEMFEM_CASES_DIR;
+    validation::ValidateOptions options;
+    app.add_option("CASE", which, "fcc, bcc, sandstone (a name in the cases folder), a .toml file, all, or list")->required();
+    app.add_option("--out", out, "output folder (default results/CASE)");
+    app.add_flag("--quick", options.quick, "coarse models from the case's [quick] table (used by the tests)");
+    app.add_option("--set", options.overrides, "override a case value, e.g. --set spheres.eps=0.5 --set fem.degree=1");
+    app.add_option("--threads", options.threads, "OpenMP threads (DEM, sphere model)");
+    app.add_option("--cases-dir", cases_dir, "folder with the case files")->capture_default_str();
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      const int code = app.exit(e);
+      return code == 0 ? kExitOk : kExitBadInput;
+    }
+    const std::vector<std::string> names = validation::list_cases(cases_dir);
+    if (which == "list") {
+      for (const std::string& name : names)
+        std::cout << fmt::format("{:12} {}\n", name, description(cases_dir + "/" + name + ".toml"));
+      return kExitOk;
+    }
+    const std::vector<std::string> todo = which == "all" ? names : std::vector<std::string>{which};
+    if (which == "all" && !out.empty()) throw InputError("--out names one folder; with 'all' every case goes to results/CASE");
+    int status = kExitOk;
+    for (const std::string& name : todo) {
+      options.case_path = case_file(cases_dir, name);
+      options.out_dir = out.empty() ? "results/" + fs::path(options.case_path).stem().string() : out;
+      status = std::max(status, validation::validate_case(options));
+    }
+    return status;
+  });
+}

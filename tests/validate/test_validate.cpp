@@ -1,0 +1,125 @@
+// validate as a user and as CI meet it: the quick cases stay inside their tolerances, the
+// outputs agree with each other, the FEM reacts to the case, bad case files exit with 2.
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "demfem/common/run_info.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string output;
+};
+
+Result run(const std::string& args) {
+  const std::string command = std::string(VALIDATE_BINARY) + " " + args + " 2>&1";
+  Result result;
+  FILE* pipe = popen(command.c_str(), "r");
+  char buffer[4096];
+  while (std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) result.output.append(buffer, n);
+  const int raw = pclose(pipe);
+  result.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return result;
+}
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / "demfem_test_validate" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string cases() { return DEMFEM_CASES_DIR; }
+
+/// displacements.csv as (point, strain index) -> {dem_uz, fem_uz}.
+std::map<std::pair<std::string, int>, std::pair<double, double>> read_displacements(const fs::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  std::map<std::string, int> strain_index;
+  std::map<std::pair<std::string, int>, std::pair<double, double>> out;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string cell[8];
+    for (auto& c : cell) std::getline(row, c, ',');
+    const int s = strain_index[cell[0]]++;
+    out[{cell[0], s}] = {std::stod(cell[4]), std::stod(cell[7])};
+  }
+  return out;
+}
+
+void expect_consistent_outputs(const fs::path& dir) {
+  const auto summary = demfem::read_json((dir / "summary.json").string());
+  const auto rows = read_displacements(dir / "displacements.csv");
+  std::size_t n = 0;
+  for (const auto& point : summary["points"]) {
+    const std::string id = point["id"];
+    for (std::size_t s = 0; s < point["strain"].size(); ++s, ++n) {
+      const auto& row = rows.at({id, int(s)});
+      EXPECT_EQ(row.first, point["dem_uz"][s].get<double>()) << id;
+      EXPECT_EQ(row.second, point["fem_uz"][s].get<double>()) << id;
+    }
+  }
+  EXPECT_EQ(n, rows.size());
+  for (const char* f : {"displacement_vs_strain.png", "section_uz.png", "run.json", "case.resolved.toml"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  EXPECT_TRUE(fs::exists(dir / "dem" / "dem.pvd"));
+  EXPECT_TRUE(fs::exists(dir / "fem" / "fem.pvd"));
+  for (const char* key : {"demfem", "deal.II", "PETSc"}) EXPECT_TRUE(summary["versions"].contains(key)) << key;
+}
+
+}  // namespace
+
+TEST(Validate, ListNamesTheShippedCases) {
+  const Result r = run("list");
+  EXPECT_EQ(r.status, 0);
+  for (const char* name : {"fcc", "bcc", "sandstone"}) EXPECT_NE(r.output.find(name), std::string::npos);
+}
+
+TEST(Validate, QuickFccStaysInsideItsTolerance) {
+  const fs::path dir = scratch("fcc");
+  const Result r = run("fcc --quick --out " + dir.string());
+  EXPECT_EQ(r.status, 0) << r.output;
+  expect_consistent_outputs(dir);
+  const auto summary = demfem::read_json((dir / "summary.json").string());
+  EXPECT_TRUE(summary["pass"].get<bool>());
+  EXPECT_EQ(summary["case"], "fcc");
+}
+
+TEST(Validate, QuickBccStaysInsideItsTolerance) {
+  const fs::path dir = scratch("bcc");
+  const Result r = run("bcc --quick --out " + dir.string());
+  EXPECT_EQ(r.status, 0) << r.output;
+  expect_consistent_outputs(dir);
+}
+
+TEST(Validate, BadCaseFilesExitWithTwo) {
+  const fs::path dir = scratch("bad");
+  auto bad = [&](const std::string& text, const std::string& words) {
+    const fs::path file = dir / "bad.toml";
+    std::ofstream(file) << text;
+    const Result r = run(file.string() + " --out " + (dir / "out").string());
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find(words), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(dir / "out" / "summary.json"));
+  };
+  const std::string geometry = "[geometry]\nsource = \"generator\"\nlattice = \"fcc\"\nsize = 40\n";
+  bad(geometry + "[spheres]\nepsilon = 1\n", "unknown key spheres.epsilon");
+  bad(geometry + "[loading]\nstrains = [0, -0.01]\n", "negative strain");
+  bad(geometry + "[points]\nP1 = [10, 10, 41]\n", "outside the image box");
+  bad("[geometry]\nsource = \"file\"\npath = \"missing.raw\"\n", "does not exist");
+  bad(geometry + "[dem]\nbond_modulus = 1\n", "bond_modulus");
+  EXPECT_EQ(run("no_such_case").status, 2);
+}

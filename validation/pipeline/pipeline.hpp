@@ -1,0 +1,22 @@
+#pragma once
+// `validate CASE`: both models from the same cleaned voxel solid, loaded the same way, compared at
+// the control points (DESIGN.md §1, §6; issue 5). Collective over MPI: rank 0 builds the image,
+// the sphere model, the DEM run and the mesh; every rank takes part in the FEM solve.
+#include <string>
+#include <vector>
+
+namespace demfem::validation {
+
+struct ValidateOptions {
+  std::string case_path;
+  std::string out_dir;
+  bool quick = false;
+  std::vector<std::string> overrides;  // --set key=value, applied to the case document
+  int threads = 0;                     // OpenMP threads for the DEM and the sphere model; 0 = default
+};
+
+/// Runs one case; returns kExitOk when every tolerance of the case holds, kExitOutsideTolerance
+/// otherwise. InputError / RunError propagate (the program maps them to exit codes 2 / 3).
+int validate_case(const ValidateOptions& options);
+
+}  // namespace demfem::validation
