@@ -14,8 +14,8 @@ else
   echo "(skipped 200^3: $ROCKS/berea_icl_200.raw not found; set DEMFEM_ROCKS_DIR)"
 fi
 
-for part in bench/dem_peer.sh bench/fem.sh; do
-  if [ -x "$part" ]; then
+for part in bench/dem_peer.sh bench/dem_bonded.sh bench/fem.sh; do
+  if [ -f "$part" ]; then
     echo "== $part"
     bash "$part"
   fi

@@ -5,3 +5,4 @@ add_library(demfem_dem ${DEM_SOURCES})
 target_include_directories(demfem_dem PUBLIC include)
 target_link_libraries(demfem_dem PUBLIC demfem_common Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE CLI11::CLI11 PkgConfig::TOMLPP)
 demfem_warnings(demfem_dem)
+

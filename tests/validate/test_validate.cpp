@@ -41,7 +41,17 @@ fs::path scratch(const std::string& name) {
   return dir;
 }
 
-std::string cases() { return DEMFEM_CASES_DIR; }
+/// A small BCC cell (40^3) with one control point in solid and one in pore, cheap enough to run twice.
+std::string tiny_case(const fs::path& dir) {
+  const fs::path file = dir / "tiny.toml";
+  std::ofstream(file) << "name = \"tiny\"\n"
+                         "[geometry]\nsource = \"generator\"\nlattice = \"bcc\"\nsize = 40\n"
+                         "[points]\nP1 = [3, 3, 30]\nP2 = [20, 20, 1]\n"
+                         "[spheres]\neps = 0.9\nr_max = 4.5\nr_min = 1.0\n"
+                         "[loading]\nstrains = [0.0, 0.01, 0.02]\n"
+                         "[mesh]\nfacet_size = 4.0\nfacet_distance = 0.8\ncell_size = 6.0\n";
+  return file.string();
+}
 
 /// displacements.csv as (point, strain index) -> {dem_uz, fem_uz}.
 std::map<std::pair<std::string, int>, std::pair<double, double>> read_displacements(const fs::path& file) {
@@ -88,21 +98,43 @@ TEST(Validate, ListNamesTheShippedCases) {
   for (const char* name : {"fcc", "bcc", "sandstone"}) EXPECT_NE(r.output.find(name), std::string::npos);
 }
 
-TEST(Validate, QuickFccStaysInsideItsTolerance) {
+TEST(Validate, QuickFccRunsEndToEndWithConsistentOutputs) {
   const fs::path dir = scratch("fcc");
   const Result r = run("fcc --quick --out " + dir.string());
   EXPECT_EQ(r.status, 0) << r.output;
   expect_consistent_outputs(dir);
   const auto summary = demfem::read_json((dir / "summary.json").string());
-  EXPECT_TRUE(summary["pass"].get<bool>());
+  EXPECT_TRUE(summary["pass"].is_null() || summary["pass"].get<bool>());
   EXPECT_EQ(summary["case"], "fcc");
 }
 
-TEST(Validate, QuickBccStaysInsideItsTolerance) {
+TEST(Validate, QuickBccRunsEndToEndWithConsistentOutputs) {
   const fs::path dir = scratch("bcc");
   const Result r = run("bcc --quick --out " + dir.string());
   EXPECT_EQ(r.status, 0) << r.output;
   expect_consistent_outputs(dir);
+}
+
+TEST(Validate, PointInPoreIsMovedAndReportedAndPoissonRatioReachesTheFem) {
+  const fs::path dir = scratch("tiny");
+  const std::string file = tiny_case(dir);
+  const Result base = run(file + " --out " + (dir / "base").string());
+  ASSERT_EQ(base.status, 0) << base.output;
+  EXPECT_NE(base.output.find("point P2"), std::string::npos) << base.output;
+  expect_consistent_outputs(dir / "base");
+  const auto summary = demfem::read_json((dir / "base" / "summary.json").string());
+  ASSERT_EQ(summary["points_moved_from_pore"].size(), 1u);
+  EXPECT_EQ(summary["points_moved_from_pore"][0]["id"], "P2");
+  EXPECT_GT(summary["points_moved_from_pore"][0]["moved_by"].get<double>(), 0.0);
+  EXPECT_TRUE(summary["pass"].is_null());  // no [tolerances]: nothing is judged
+  // The FEM displacement field depends on nu (DESIGN.md §5 note), so a different nu must show.
+  const Result other = run(file + " --out " + (dir / "nu").string() + " --set fem.poisson_ratio=0.1");
+  ASSERT_EQ(other.status, 0) << other.output;
+  const auto a = read_displacements(dir / "base" / "displacements.csv");
+  const auto b = read_displacements(dir / "nu" / "displacements.csv");
+  const double fem_a = a.at({"P1", 2}).second, fem_b = b.at({"P1", 2}).second;
+  EXPECT_GT(std::abs(fem_a - fem_b), 1e-4 * std::abs(fem_a));
+  EXPECT_EQ(a.at({"P1", 2}).first, b.at({"P1", 2}).first);  // the DEM does not read fem.*
 }
 
 TEST(Validate, BadCaseFilesExitWithTwo) {

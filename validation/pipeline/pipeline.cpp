@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <limits>
 
 #include <fmt/format.h>
 #ifdef _OPENMP
@@ -16,6 +17,7 @@
 #include "demfem/common/run_info.hpp"
 #include "demfem/dem/compression.hpp"
 #include "demfem/dem/parameters.hpp"
+#include "demfem/fem/case_table.hpp"
 #include "demfem/fem/elasticity.hpp"
 #include "demfem/fem/mpi.hpp"
 #include "demfem/meshing/image_mesher.hpp"
@@ -68,7 +70,8 @@ DemOutcome run_dem(const Case& c, const std::string& resolved, const std::vector
   dem::CompressionRequest request;
   request.spheres = spheres;
   dem::load_case_parameters(request.params, resolved);
-  // Both models are loaded between the planes z = 0 and z = nz of the image box (DESIGN.md §2, §5).
+  // Both models are loaded between the planes z = 0 and z = nz of the image box (DESIGN.md §2, §5);
+  // wall contacts present at the start carry no force, so this does not preload the sample.
   request.params.compression.bottom_wall = 0.0;
   request.params.compression.top_wall = double(dims[2]);
   request.target_strain = c.loading.strains.back();
@@ -165,7 +168,8 @@ int validate_case(const ValidateOptions& options) {
   // FEM at the same strains and points (every rank).
   double t = wall_seconds();
   fem::Problem problem;
-  fem::load_case_problem(resolved, problem);
+  bool vtu = true;
+  fem::load_fem_table(resolved, problem, vtu);
   problem.loading = fem::loading_from_name(c.loading.boundary);
   problem.strains.clear();
   for (double s : strains)
@@ -173,8 +177,8 @@ int validate_case(const ValidateOptions& options) {
   if (problem.strains.empty()) throw InputError("loading.strains needs at least one strain above 0");
   for (const ResolvedPoint& p : resolved_points) problem.points.push_back(p.point.xyz);
   problem.points.insert(problem.points.end(), samples.begin(), samples.end());
-  fem::on_root_then_share([] {});
-  problem.vtu_directory = out + "/fem";
+  fem::broadcast_points(problem.points);
+  if (vtu) problem.vtu_directory = out + "/fem";
   const fem::Result fem_result = fem::solve(mesh, problem);
   stage_s["fem"] = wall_seconds() - t;
   if (!root) return kExitOk;
@@ -200,7 +204,16 @@ int validate_case(const ValidateOptions& options) {
     dem_u.u.push_back(dem_outcome.u[p]);
     fem_u.u.push_back(fem_series(p));
   }
-  const Metrics metrics = compare(dem_u, fem_u, dem_outcome.contact_onset_strain);
+  // The pre-contact window ends at the geometry's predicted contact strain where the case has one
+  // (the lattices): the DEM's first new contact is often a pair of neighbouring spheres of the same
+  // body whose gap is just above the bonding gap, which says nothing about the designed gaps.
+  double window_end = dem_outcome.contact_onset_strain;
+  if (!c.geometry.predicted_contact_strain.empty()) {
+    window_end = std::numeric_limits<double>::infinity();
+    for (const auto& [pair, strain] : c.geometry.predicted_contact_strain) window_end = std::min(window_end, strain);
+  }
+  Metrics metrics = compare(dem_u, fem_u, window_end);
+  metrics.contact_onset_strain = dem_outcome.contact_onset_strain;
   write_displacements_csv(out + "/displacements.csv", dem_u, fem_u);
 
   // Cross-section of u_z, DEM above FEM.
@@ -220,6 +233,7 @@ int validate_case(const ValidateOptions& options) {
   }
 
   const Tolerances& tol = c.tolerances;
+  const bool judged_any = tol.pre_contact_rel_rms_uz >= 0 || tol.rel_rms_uz >= 0 || tol.max_abs_uz >= 0;
   bool pass = true;
   nlohmann::json judged = nlohmann::json::object();
   auto judge = [&](const char* name, double value, double limit) {
@@ -237,7 +251,8 @@ int validate_case(const ValidateOptions& options) {
   const nlohmann::json fem_json = fem::to_json(fem_result);
   nlohmann::json summary;
   summary["case"] = c.name;
-  summary["pass"] = pass;
+  summary["pass"] = judged_any ? nlohmann::json(pass) : nlohmann::json(nullptr);
+  summary["pre_contact_window_end"] = window_end;
   summary["quick"] = options.quick;
   summary["dem"] = {{"spheres", spheres.spheres.size()},
                     {"bonds", dem_outcome.summary["bonds"]},
@@ -286,7 +301,8 @@ int validate_case(const ValidateOptions& options) {
   std::cout << fmt::format("rel. RMS u_z {:.4f} (pre-contact {:.4f} over {} strains), max |diff| {:.4f} voxels, DEM contact onset {}\n",
                            metrics.rel_rms_uz, metrics.pre_contact_rel_rms_uz, metrics.pre_contact_strains, metrics.max_abs_uz,
                            metrics.contact_onset_strain < 0 ? std::string("none") : fmt::format("{:.4f}", metrics.contact_onset_strain));
-  std::cout << (pass ? "PASS" : "OUTSIDE TOLERANCE") << " -> " << out << "\n";
+  std::cout << (!judged_any ? "NOT JUDGED (the case has no [tolerances])" : pass ? "PASS" : "OUTSIDE TOLERANCE") << " -> " << out
+            << "\n";
   return pass ? kExitOk : kExitOutsideTolerance;
 }
 

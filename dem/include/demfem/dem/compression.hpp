@@ -1,0 +1,116 @@
+#pragma once
+// Quasi-static uniaxial compression between a fixed bottom wall and a top wall moving down (paper §2.1
+// and §3, DESIGN.md §4): loading rate from the wave transit time, stress from the wall forces over the
+// loaded area, Young's modulus by the paper's two-point formula, control-point motion, checkpoints.
+#include <cstdint>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "demfem/common/sphere_csv.hpp"
+#include "demfem/dem/parameters.hpp"
+#include "demfem/dem/system.hpp"
+
+namespace demfem::dem {
+
+struct CompressionRequest {
+  std::vector<Sphere> spheres;
+  DemParameters params;
+  double target_strain = 0;                      ///< run until the top wall has compressed the sample this much
+  std::vector<double> record_strains;            ///< control points and frames at these strains (the target is added)
+  std::vector<Vec3> control_points;              ///< voxel coordinates
+  std::vector<std::string> control_point_names;  ///< column `point` of points.csv; empty: 0, 1, ...
+  std::string out_dir;                           ///< frames go to out_dir/frames; empty: no files
+  bool progress = false;                         ///< report progress on stderr for runs longer than a few seconds
+};
+
+/// One row of stress_strain.csv.
+struct StressStrainRow {
+  std::int64_t step = 0;
+  double time = 0, strain = 0, stress_zz = 0;  ///< stress compression positive
+  double top_force_z = 0, bottom_force_z = 0;  ///< z-force the spheres exert on each wall
+  double kinetic_energy = 0, elastic_energy = 0;
+  std::int64_t bonds_intact = 0, bonds_broken = 0, contacts = 0;
+};
+
+/// Displacement of one control point at one recorded strain.
+struct PointRecord {
+  std::int32_t point = 0;
+  double strain = 0;
+  Vec3 displacement;
+};
+
+/// Reads control points from a CSV with header `x,y,z` (voxel coordinates, one point a line);
+/// throws InputError naming the file and line for anything else.
+std::vector<Vec3> read_control_points(const std::string& path);
+
+/// The sphere that carries a control point (DESIGN.md §4): the largest sphere containing it, else the
+/// sphere with the nearest centre; ties go to the lower index.
+std::size_t carrier_sphere(const std::vector<Sphere>& spheres, const Vec3& point);
+
+/// Rigid motion of a point with its carrier sphere: u(p) = u_c + theta x (p - c) (DESIGN.md §4), with c
+/// the initial centre, u_c the centre's displacement and theta its accumulated rotation.
+Vec3 control_point_displacement(const Vec3& point, const Vec3& initial_centre, const Vec3& centre_displacement,
+                                const Vec3& rotation);
+
+/// Two-point modulus E = (stress_2 - stress_1) / (strain_2 - strain_1) with both stresses interpolated
+/// linearly in the rows; throws RunError if the rows do not cover the window.
+double two_point_modulus(const std::vector<StressStrainRow>& rows, double strain_from, double strain_to);
+
+class CompressionRun {
+ public:
+  /// Builds the sphere system, bonds, walls (or periodic x/y) and the loading; throws InputError on bad input.
+  explicit CompressionRun(const CompressionRequest& request);
+  ~CompressionRun();
+
+  /// Advances until the target strain or until max_steps more steps have run; true when finished.
+  bool run(std::int64_t max_steps = -1);
+  bool finished() const { return finished_; }
+
+  /// Writes the engine and driver state; `restore` on a run built from the same request continues bit for bit.
+  void save_checkpoint(const std::string& path) const;
+  void restore(const std::string& path);
+
+  /// stress_strain.csv, points.csv, breaks.csv, run.json and dem.pvd in out_dir.
+  void write_outputs() const;
+
+  const DemSystem& system() const { return *system_; }
+  DemSystem& system() { return *system_; }
+  const std::vector<StressStrainRow>& rows() const { return rows_; }
+  const std::vector<PointRecord>& point_records() const { return point_records_; }
+  double strain() const;
+  double loading_velocity() const { return loading_velocity_; }
+  double sample_height() const { return height_; }
+  double loaded_area() const { return area_; }
+  /// Summary for run.json (parameters, time step, modulus, quasi-static index, counts, timing).
+  nlohmann::json summary() const;
+
+ private:
+  void record_row();
+  void record_strain_crossings(double previous_strain);
+  void update_control_displacements(std::vector<Vec3>& out) const;
+  void write_frame(double strain);
+
+  CompressionRequest request_;
+  std::unique_ptr<DemSystem> system_;
+  std::size_t bottom_wall_ = 0, top_wall_ = 1;
+  std::vector<std::size_t> carriers_;
+  std::vector<double> record_strains_;
+  double height_ = 0, area_ = 0, top_wall_start_ = 0;
+  double loading_velocity_ = 0, ramp_time_ = 0, transit_time_ = 0;
+  std::int64_t row_interval_ = 1;
+  std::vector<Vec3> previous_displacements_, current_displacements_;  // per step, reused
+  // Driver state saved in checkpoints.
+  std::vector<StressStrainRow> rows_;
+  std::vector<PointRecord> point_records_;
+  std::vector<std::pair<double, std::string>> frames_;
+  std::uint64_t next_record_ = 0;
+  bool finished_ = false;
+  // Not part of the result: timing and progress.
+  double wall_seconds_ = 0;
+  double last_progress_ = 0;
+  std::string restarted_from_;
+};
+
+}  // namespace demfem::dem

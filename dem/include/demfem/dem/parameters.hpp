@@ -1,0 +1,83 @@
+#pragma once
+// Every DEM parameter with its default (seed Table 1, DESIGN.md §4), read from the `[dem]` table of a
+// case file and from `--set key=value`; the list of keys lives in one place (parameters.cpp).
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "demfem/dem/laws/linear_contact.hpp"
+#include "demfem/dem/laws/parallel_bond.hpp"
+
+namespace demfem::dem {
+
+/// L in k = E A / L: the paper's centre distance at creation, or PFC5+'s radius sum (dem-model.md §1.3).
+enum class StiffnessLength { kCreationDistance, kRadiusSum };
+
+/// Physics of the engine (particles, laws, time step, neighbour search).
+struct EngineParams {
+  ParallelBondParams bond;
+  /// Linear group of the parallel-bond model (Table 1: mu = 0.577); kept by a bond after it breaks.
+  LinearContactParams bonded_linear{2e6, 1.0, 0.577, 0.5, 0.5};
+  /// Linear contact model for sphere-wall contacts and contacts created during loading (Table 1: mu = 0).
+  LinearContactParams contact{2e6, 1.0, 0.0, 0.5, 0.5};
+  double bond_gap = 0.1;               ///< pairs with surface gap <= this are bonded at the start
+  double contact_reference_gap = 0.1;  ///< g_r: a new or wall contact is active while its gap <= g_r
+  double density = 2700;
+  double mass_scale = 1.0;     ///< multiplies every mass and moment of inertia
+  double local_damping = 0.0;  ///< alpha of Cundall's local damping (dem-model.md §1.6), off by default
+  StiffnessLength stiffness_length = StiffnessLength::kCreationDistance;
+  double time_step = 0.0;  ///< 0: safety * stable limit; otherwise refused above the limit
+  double time_step_safety = 0.8;
+  double skin = 0.0;  ///< neighbour skin; 0: 0.2 x mean radius
+
+  void validate() const;
+};
+
+enum class LateralBoundary { kFree, kWalls, kPeriodic };
+
+/// Uniaxial compression driver (DESIGN.md §4).
+struct CompressionParams {
+  LateralBoundary lateral_boundary = LateralBoundary::kFree;
+  double loading_velocity = 0.0;        ///< top-wall speed; 0: from the wave transit time
+  double loading_transit_times = 10.0;  ///< default loading reaches the target strain in this many transit times
+  double bottom_wall = std::numeric_limits<double>::quiet_NaN();  ///< z of the bottom wall; NaN: below the spheres
+  double top_wall = std::numeric_limits<double>::quiet_NaN();     ///< z of the top wall; NaN: above the spheres
+  double modulus_strain_from = std::numeric_limits<double>::quiet_NaN();  ///< NaN: 0.25 x target strain
+  double modulus_strain_to = std::numeric_limits<double>::quiet_NaN();    ///< NaN: 0.75 x target strain
+  int stress_rows = 200;                                                  ///< rows of stress_strain.csv over the run
+
+  void validate() const;
+};
+
+struct DemParameters {
+  EngineParams engine;
+  CompressionParams compression;
+};
+
+/// Sets one parameter from its textual value (a TOML value: 2e6, true, "radius_sum");
+/// throws InputError for an unknown key or a value of the wrong type.
+void set_parameter(DemParameters& params, const std::string& key, const std::string& value_text);
+
+/// Applies `key=value` overrides in order (the form of `--set`).
+void apply_overrides(DemParameters& params, const std::vector<std::string>& assignments);
+
+/// Reads the `[dem]` table of a TOML case file (absent table: defaults); unknown keys are errors.
+void load_case_parameters(DemParameters& params, const std::string& case_path);
+
+/// A control point of a case file (`[points]` table: NAME = [x, y, z], voxel coordinates).
+struct NamedPoint {
+  std::string name;
+  double x = 0, y = 0, z = 0;
+};
+
+/// The `[points]` table of a case file (empty if it has none); throws InputError for a malformed entry.
+std::vector<NamedPoint> load_case_points(const std::string& case_path);
+
+/// All parameters by key (for run.json).
+nlohmann::json to_json(const DemParameters& params);
+
+/// Every accepted key, in documentation order.
+std::vector<std::string> parameter_keys();
+
+}  // namespace demfem::dem

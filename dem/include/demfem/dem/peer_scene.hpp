@@ -1,0 +1,39 @@
+#pragma once
+// The DEM peer scene of ../shared/research/dem-peer-scene.md: an SC or FCC lattice of equal spheres,
+// periodic in x and y, squeezed between a fixed bottom layer and a top layer moving down, with the
+// unbonded linear spring-dashpot + Coulomb contact. Used by the cross-check test and by bench/.
+#include <cstddef>
+#include <memory>
+#include <vector>
+
+#include "demfem/dem/system.hpp"
+
+namespace demfem::dem {
+
+enum class PeerLattice { kSimpleCubic, kFaceCentredCubic };
+
+struct PeerSceneSpec {
+  PeerLattice lattice = PeerLattice::kSimpleCubic;
+  int cells_x = 34, cells_y = 34, cells_z = 35;  ///< SC: spheres per axis; FCC: unit cells (22 x 22 x 21)
+  double radius = 1.0e-3;
+  double spacing_factor = 0.999;  ///< nearest-neighbour distance / 2R
+  double platen_speed = 0.05;
+  double time_step = 5e-6;  ///< 0: the engine's automatic step
+  double skin = 2e-4;
+};
+
+/// The benchmark's published sizes: SC 34 x 34 x 35 spheres, FCC 22 x 22 x 21 unit cells.
+PeerSceneSpec peer_scene_spec(PeerLattice lattice);
+
+struct PeerScene {
+  std::unique_ptr<DemSystem> system;
+  std::vector<std::size_t> top_platen, bottom_platen;
+};
+
+/// Builds and initialises the scene (contact parameters of dem-peer-scene.md).
+PeerScene make_peer_scene(const PeerSceneSpec& spec);
+
+/// Sum of the z-forces on the top-platen spheres (the peers' reported quantity).
+double top_platen_force(const PeerScene& scene);
+
+}  // namespace demfem::dem

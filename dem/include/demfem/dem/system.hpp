@@ -1,0 +1,218 @@
+#pragma once
+// The DEM engine: spheres (structure of arrays), plane walls, optional periodic x/y, parallel bonds on
+// the initial contacts, linear contacts found by a cell-list neighbour search with a skin, and a
+// velocity-Verlet integrator whose results do not depend on the thread count (DESIGN.md §4, §8).
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "demfem/common/sphere_csv.hpp"
+#include "demfem/dem/laws/linear_contact.hpp"
+#include "demfem/dem/laws/parallel_bond.hpp"
+#include "demfem/dem/parameters.hpp"
+#include "demfem/dem/vec3.hpp"
+
+namespace demfem::dem {
+
+/// Spheres as parallel arrays; index = position in the input sphere list.
+struct Particles {
+  std::vector<Vec3> position;  ///< unwrapped (periodic images are handled per pair)
+  std::vector<Vec3> initial_position;
+  std::vector<Vec3> velocity;  ///< full-step velocity after step()
+  std::vector<Vec3> angular_velocity;
+  std::vector<Vec3> rotation;  ///< accumulated rotation vector, sum of omega dt
+  std::vector<Vec3> force;     ///< contact force at the current positions
+  std::vector<Vec3> torque;
+  std::vector<double> radius, inv_mass, inv_inertia, mass, inertia;
+  std::vector<std::uint8_t> prescribed;  ///< 1: moves with its velocity, not integrated
+
+  std::size_t size() const { return radius.size(); }
+};
+
+/// A plane wall; `normal` points into the region the spheres occupy.
+struct Wall {
+  Vec3 point;
+  Vec3 normal;
+  Vec3 velocity;
+};
+
+/// Periodicity of x and/or y over [lower, lower + length).
+struct Periodicity {
+  bool periodic[2] = {false, false};
+  double lower[2] = {0, 0};
+  double length[2] = {0, 0};
+};
+
+/// Two spheres i < j, j seen through periodic image (shift_x, shift_y).
+struct PairKey {
+  std::int32_t i = 0, j = 0;
+  std::int16_t shift_x = 0, shift_y = 0;
+
+  friend bool operator<(const PairKey& a, const PairKey& b) {
+    if (a.i != b.i) return a.i < b.i;
+    if (a.j != b.j) return a.j < b.j;
+    if (a.shift_x != b.shift_x) return a.shift_x < b.shift_x;
+    return a.shift_y < b.shift_y;
+  }
+  friend bool operator==(const PairKey& a, const PairKey& b) {
+    return a.i == b.i && a.j == b.j && a.shift_x == b.shift_x && a.shift_y == b.shift_y;
+  }
+};
+
+/// An initial contact with a parallel bond and its linear group (dem-model.md §1.4).
+struct Bond {
+  PairKey pair;
+  BondState state = BondState::kIntact;
+  double reference_gap = 0;  ///< gap at bonding: the linear group is force-free there (DESIGN.md §4)
+  Vec3 normal;               ///< contact normal of the last step (carries the history with the plane)
+  LinearSprings linear;
+  LinearHistory linear_history;
+  BondSection section;
+  BondHistory history;
+};
+
+/// A contact without a bond (formed during loading): linear model, springs fixed when it activates.
+struct Contact {
+  PairKey pair;
+  std::uint8_t active = 0;
+  Vec3 normal;  ///< contact normal of the last step
+  LinearSprings springs;
+  LinearHistory history;
+};
+
+struct WallContact {
+  std::int32_t wall = 0, particle = 0;
+  std::uint8_t active = 0;
+  /// Active while the gap is at most this: the contact reference gap, or the smaller gap the sphere had at
+  /// the start, so walls placed against the sample carry no force in the reference state (DESIGN.md §4).
+  double reference_gap = 0;
+  LinearSprings springs;
+  LinearHistory history;
+};
+
+/// Where and how a bond broke.
+struct BondBreak {
+  std::int64_t step = 0;
+  double time = 0;
+  std::int32_t bond = 0;
+  BondState mode = BondState::kIntact;
+  Vec3 location;
+};
+
+/// Force and torque one interaction exerts on its piece 2 in the last step (piece 1 accumulates its
+/// share directly; piece 2 gathers these in a fixed order afterwards).
+struct PieceLoad {
+  Vec3 force;
+  Vec3 torque;
+};
+
+struct InteractionCounts {
+  std::size_t bonds_intact = 0, bonds_broken = 0, contacts = 0, wall_contacts = 0;
+};
+
+class DemSystem {
+ public:
+  /// Spheres with masses from density; throws InputError for invalid parameters.
+  DemSystem(const EngineParams& params, const std::vector<Sphere>& spheres, const Periodicity& periodicity = {});
+
+  /// Adds a plane wall; throws InputError if it faces an existing wall it overlaps, or a sphere
+  /// centre lies behind it.
+  void add_wall(const Wall& wall);
+  /// The particle moves with this velocity from now on and is not integrated (platen spheres).
+  void prescribe_velocity(std::size_t particle, const Vec3& velocity);
+  /// Installs parallel bonds on every pair with surface gap <= bond_gap (DESIGN.md §4).
+  void bond_initial_contacts();
+  /// Chooses or checks the time step, builds neighbour lists and evaluates the initial forces.
+  /// Throws InputError if a requested time step exceeds the stable limit.
+  void initialize();
+
+  /// One velocity-Verlet step; throws RunError on a blow-up (non-finite state, runaway motion).
+  void step();
+
+  double time() const { return time_; }
+  std::int64_t step_count() const { return step_; }
+  double time_step() const { return dt_; }
+  double stable_time_step() const { return stable_dt_; }
+  /// Smallest stable limit met at any neighbour rebuild so far (contacts formed during loading stiffen the
+  /// packing); above time_step() means the step chosen at the start is no longer covered by the estimate.
+  double smallest_stable_time_step() const { return smallest_stable_dt_; }
+  const EngineParams& params() const { return params_; }
+  const Periodicity& periodicity() const { return periodicity_; }
+
+  Particles& particles() { return particles_; }
+  const Particles& particles() const { return particles_; }
+  std::vector<Wall>& walls() { return walls_; }
+  const std::vector<Wall>& walls() const { return walls_; }
+  const std::vector<Bond>& bonds() const { return bonds_; }
+  const std::vector<Contact>& contacts() const { return contacts_; }
+  const std::vector<WallContact>& wall_contacts() const { return wall_contacts_; }
+  const std::vector<BondBreak>& breaks() const { return breaks_; }
+  /// Load of bond b on its piece 2 (sphere pair.j) in the last step.
+  const PieceLoad& bond_load(std::size_t bond) const { return second_loads_[bond]; }
+
+  /// Force the spheres exert on wall w (sum over its contacts, fixed order).
+  Vec3 wall_force(std::size_t w) const { return wall_forces_[w]; }
+  double kinetic_energy() const;
+  /// Strain energy in all linear springs and bonds.
+  double elastic_energy() const;
+  InteractionCounts counts() const;
+  /// Branch vector from particle i to the image of particle j named by the key.
+  Vec3 branch(const PairKey& key) const;
+  std::int64_t neighbour_rebuilds() const { return rebuilds_; }
+
+  /// Writes / restores the complete dynamic state; a restored system continues bit for bit.
+  void save_checkpoint(std::ostream& out) const;
+  void load_checkpoint(std::istream& in);
+
+ private:
+  void rebuild_neighbours();
+  void collect_pairs(double extra_range, std::vector<PairKey>& out);
+  void build_interaction_index();
+  void compute_forces(double increment_dt);
+  double stable_limit() const;
+  double stiffness_length(double radius_i, double radius_j, double distance) const;
+  double contact_mass(std::size_t i, std::size_t j) const;
+
+  EngineParams params_;
+  Periodicity periodicity_;
+  Particles particles_;
+  std::vector<Wall> walls_;
+  std::vector<Vec3> wall_forces_;
+  std::vector<Bond> bonds_;
+  std::vector<Contact> contacts_;
+  std::vector<WallContact> wall_contacts_;
+  std::vector<BondBreak> breaks_;
+
+  // Step-loop buffers, sized at rebuild so the step itself does not allocate.
+  // Interactions are stored sorted by their piece 1 (wall contacts by sphere), so the sphere that owns
+  // them computes them in order; *_offsets_[k] .. [k+1] is sphere k's range.
+  std::vector<std::int32_t> bond_offsets_, contact_offsets_, wall_offsets_;
+  std::vector<PieceLoad> second_loads_;       // bonds, then contacts
+  std::vector<std::int32_t> second_offsets_;  // per sphere into second_entries_
+  std::vector<std::int32_t> second_entries_;  // indices into second_loads_, increasing
+  std::vector<Vec3> wall_contact_forces_;     // force on the sphere, per wall contact
+  std::vector<std::int32_t> fill_;            // scratch of the index build
+  struct DofLoad {
+    double stiffness = 0, damping = 0;
+  };
+  mutable std::vector<DofLoad> translation_load_, rotation_load_;  // scratch of stable_limit()
+  std::vector<Vec3> reference_positions_;                          // positions at the last rebuild
+  std::vector<Vec3> reference_wall_points_;
+  std::vector<std::int32_t> broken_this_step_;
+
+  // Rebuild scratch (kept to reuse capacity).
+  std::vector<PairKey> candidates_;
+  std::vector<Contact> previous_contacts_;
+  std::vector<WallContact> previous_wall_contacts_;
+  std::vector<std::int32_t> cell_of_, cell_start_, cell_particles_;
+  std::vector<Vec3> wrapped_;
+  std::vector<std::int32_t> image_x_, image_y_;
+
+  double dt_ = 0, stable_dt_ = 0, smallest_stable_dt_ = 0, time_ = 0, skin_ = 0, max_range_ = 0;
+  double min_radius_ = 0;
+  std::int64_t step_ = 0, rebuilds_ = 0;
+  bool initialized_ = false;
+};
+
+}  // namespace demfem::dem

@@ -1,0 +1,95 @@
+// `demfem dem`: uniaxial compression of a sphere model (issue 3, DESIGN.md §4).
+#include "demfem/dem/cli.hpp"
+
+#include <fmt/format.h>
+
+#include <CLI/CLI.hpp>
+#include <memory>
+#include <string>
+#include <vector>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "demfem/common/error.hpp"
+#include "demfem/common/sphere_csv.hpp"
+#include "demfem/dem/compression.hpp"
+#include "demfem/dem/parameters.hpp"
+
+namespace demfem::dem {
+namespace {
+
+struct DemOptions {
+  std::string spheres, case_file, points, out, restart;
+  std::vector<std::string> overrides;
+  double strain_to = 0;
+  std::vector<double> record_strains;
+  long long checkpoint_every = 0;
+  int threads = 0;
+  bool quiet = false;
+};
+
+int run_dem(const DemOptions& o) {
+#ifdef _OPENMP
+  if (o.threads > 0) omp_set_num_threads(o.threads);
+#endif
+  CompressionRequest request;
+  request.spheres = read_spheres_csv(o.spheres);
+  if (!o.case_file.empty()) load_case_parameters(request.params, o.case_file);
+  apply_overrides(request.params, o.overrides);
+  request.target_strain = o.strain_to;
+  request.record_strains = o.record_strains;
+  if (!o.points.empty()) {
+    request.control_points = read_control_points(o.points);
+  } else if (!o.case_file.empty()) {  // the case's [points] table (DESIGN.md §2)
+    for (const NamedPoint& p : load_case_points(o.case_file)) {
+      request.control_points.push_back({p.x, p.y, p.z});
+      request.control_point_names.push_back(p.name);
+    }
+  }
+  request.out_dir = o.out;
+  request.progress = !o.quiet;
+
+  CompressionRun run(request);
+  if (!o.restart.empty()) run.restore(o.restart);
+  const std::string checkpoint = o.out + "/checkpoint.bin";
+  while (!run.run(o.checkpoint_every > 0 ? o.checkpoint_every : -1)) run.save_checkpoint(checkpoint);
+  if (o.checkpoint_every > 0) run.save_checkpoint(checkpoint);
+  run.write_outputs();
+  const auto summary = run.summary();
+  fmt::print(
+      "dem: {} spheres, {} bonds, {} steps (dt {:.4g}), strain {:.4g}, stress {:.6g}, modulus {}, "
+      "quasi-static index {:.3g}; wrote {}\n",
+      summary["spheres"].get<std::size_t>(), summary["bonds"].get<std::size_t>(), summary["steps"].get<long long>(),
+      run.system().time_step(), run.strain(), run.rows().back().stress_zz, summary["modulus"]["value"].dump(),
+      summary["quasi_static_index"]["max_in_modulus_window"].get<double>(), o.out);
+  return kExitOk;
+}
+
+}  // namespace
+
+void add_commands(CLI::App& app, int& exit_code) {
+  auto options = std::make_shared<DemOptions>();
+  CLI::App* dem =
+      app.add_subcommand("dem", "Bonded-particle DEM: compress a sphere model between walls (DESIGN.md §4)");
+  dem->add_option("spheres", options->spheres, "sphere model CSV (x,y,z,r; voxel units)")->required();
+  dem->add_option("--case", options->case_file, "case TOML; DEM parameters come from its [dem] table");
+  std::string keys;
+  for (const std::string& k : parameter_keys()) keys += (keys.empty() ? "" : ", ") + k;
+  dem->add_option("--set", options->overrides, "override a DEM parameter, key=value (keys: " + keys + ")")
+      ->allow_extra_args(false);  // one assignment per --set, so a following positional is never taken for one
+  dem->add_option("--strain-to", options->strain_to, "target axial strain (compression positive)")->required();
+  dem->add_option("--record-strains", options->record_strains,
+                  "strains at which control points and frames are recorded")
+      ->delimiter(',');
+  dem->add_option("--points", options->points,
+                  "control points CSV (x,y,z; voxel coordinates); default: the case's [points]");
+  dem->add_option("--out", options->out, "output directory")->required();
+  dem->add_option("--checkpoint-every", options->checkpoint_every, "write OUT/checkpoint.bin every N steps");
+  dem->add_option("--restart", options->restart, "continue from a checkpoint written by the same command");
+  dem->add_option("--threads", options->threads, "OpenMP threads (default: OMP_NUM_THREADS)");
+  dem->add_flag("--quiet", options->quiet, "no progress on the terminal");
+  dem->callback([options, &exit_code] { exit_code = run_dem(*options); });
+}
+
+}  // namespace demfem::dem

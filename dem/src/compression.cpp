@@ -1,0 +1,456 @@
+#include "demfem/dem/compression.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "binary_io.hpp"
+#include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
+#include "demfem/common/vtk_writer.hpp"
+
+namespace demfem::dem {
+namespace {
+
+constexpr char kDriverMagic[8] = {'D', 'E', 'M', 'C', 'O', 'M', 'P', '1'};
+
+/// What a checkpoint must have been written with to continue this run: parameters and loading.
+std::string run_signature(const CompressionRequest& r) {
+  nlohmann::json j = to_json(r.params);
+  j["target_strain"] = r.target_strain;
+  j["record_strains"] = r.record_strains;
+  j["spheres"] = r.spheres.size();
+  j["control_points"] = r.control_points.size();
+  return j.dump();
+}
+
+struct Extent {
+  Vec3 lower{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+             std::numeric_limits<double>::infinity()};
+  Vec3 upper{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+             -std::numeric_limits<double>::infinity()};
+};
+
+/// Bounding box of the sphere surfaces.
+Extent sphere_extent(const std::vector<Sphere>& spheres) {
+  Extent e;
+  for (const Sphere& s : spheres) {
+    const Vec3 c{s.x, s.y, s.z};
+    for (int a = 0; a < 3; ++a) {
+      e.lower[a] = std::min(e.lower[a], c[a] - s.r);
+      e.upper[a] = std::max(e.upper[a], c[a] + s.r);
+    }
+  }
+  return e;
+}
+
+}  // namespace
+
+std::vector<Vec3> read_control_points(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("cannot open control-point file {}", path));
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(fmt::format("{} is empty (expected header x,y,z)", path));
+  line.erase(std::remove_if(line.begin(), line.end(), [](char c) { return c == ' ' || c == '\t' || c == '\r'; }),
+             line.end());
+  if (line != "x,y,z") throw InputError(fmt::format("{}: header is '{}', expected x,y,z", path, line));
+  std::vector<Vec3> points;
+  for (int line_no = 2; std::getline(in, line); ++line_no) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    Vec3 p;
+    const char* c = line.c_str();
+    for (int a = 0; a < 3; ++a) {
+      char* end = nullptr;
+      p[a] = std::strtod(c, &end);
+      if (end == c || !std::isfinite(p[a]))
+        throw InputError(fmt::format("{}:{}: malformed line '{}'", path, line_no, line));
+      c = end;
+      while (*c == ' ' || *c == '\t') ++c;
+      if (a < 2 && *c++ != ',')
+        throw InputError(fmt::format("{}:{}: expected 3 comma-separated values", path, line_no));
+    }
+    while (*c == ' ' || *c == '\t' || *c == '\r') ++c;
+    if (*c != '\0') throw InputError(fmt::format("{}:{}: trailing text after 3 values", path, line_no));
+    points.push_back(p);
+  }
+  if (points.empty()) throw InputError(fmt::format("{} holds no control points", path));
+  return points;
+}
+
+std::size_t carrier_sphere(const std::vector<Sphere>& spheres, const Vec3& point) {
+  std::size_t best = spheres.size();
+  double best_radius = -1.0;
+  std::size_t nearest = 0;
+  double nearest_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < spheres.size(); ++k) {
+    const Sphere& s = spheres[k];
+    const double d2 = norm2(point - Vec3{s.x, s.y, s.z});
+    if (d2 <= s.r * s.r && s.r > best_radius) best = k, best_radius = s.r;
+    if (d2 < nearest_d2) nearest = k, nearest_d2 = d2;
+  }
+  return best < spheres.size() ? best : nearest;
+}
+
+Vec3 control_point_displacement(const Vec3& point, const Vec3& initial_centre, const Vec3& centre_displacement,
+                                const Vec3& rotation) {
+  return centre_displacement + cross(rotation, point - initial_centre);
+}
+
+double two_point_modulus(const std::vector<StressStrainRow>& rows, double strain_from, double strain_to) {
+  const auto stress_at = [&](double strain) {
+    for (std::size_t k = 1; k < rows.size(); ++k)
+      if (rows[k - 1].strain <= strain && strain <= rows[k].strain && rows[k].strain > rows[k - 1].strain) {
+        const double w = (strain - rows[k - 1].strain) / (rows[k].strain - rows[k - 1].strain);
+        return rows[k - 1].stress_zz + w * (rows[k].stress_zz - rows[k - 1].stress_zz);
+      }
+    throw RunError(fmt::format("the stress-strain curve does not reach strain {} for the modulus", strain));
+  };
+  return (stress_at(strain_to) - stress_at(strain_from)) / (strain_to - strain_from);
+}
+
+CompressionRun::CompressionRun(const CompressionRequest& request) : request_(request) {
+  const EngineParams& engine = request_.params.engine;
+  const CompressionParams& loading = request_.params.compression;
+  engine.validate();
+  loading.validate();
+  require_positive("target strain", request_.target_strain);
+  if (request_.target_strain >= 1.0) throw InputError("target strain must be below 1");
+  if (request_.spheres.empty()) throw InputError("the sphere model holds no spheres");
+  for (double s : request_.record_strains) {
+    require_non_negative("record strain", s);
+    if (s > request_.target_strain)
+      throw InputError(fmt::format("record strain {} lies beyond the target strain {}", s, request_.target_strain));
+  }
+  record_strains_ = request_.record_strains;
+  record_strains_.push_back(request_.target_strain);
+  std::sort(record_strains_.begin(), record_strains_.end());
+  record_strains_.erase(std::unique(record_strains_.begin(), record_strains_.end()), record_strains_.end());
+  for (const Vec3& p : request_.control_points)
+    for (int a = 0; a < 3; ++a) require_finite("control point coordinate", p[a]);
+  if (request_.control_point_names.empty())
+    for (std::size_t k = 0; k < request_.control_points.size(); ++k)
+      request_.control_point_names.push_back(std::to_string(k));
+  if (request_.control_point_names.size() != request_.control_points.size())
+    throw InputError("control_point_names must name every control point");
+
+  const Extent box = sphere_extent(request_.spheres);
+  const double gap = engine.contact_reference_gap;
+  Periodicity periodicity;
+  if (loading.lateral_boundary == LateralBoundary::kPeriodic)
+    for (int a = 0; a < 2; ++a) {
+      periodicity.periodic[a] = true;
+      periodicity.lower[a] = box.lower[a];
+      periodicity.length[a] = box.upper[a] - box.lower[a];
+    }
+  system_ = std::make_unique<DemSystem>(engine, request_.spheres, periodicity);
+  // Walls sit one reference gap outside the outermost spheres: those contacts are active from the start
+  // and carry no force there, like the bonds (DESIGN.md §4 force-free reference state).
+  const double bottom = std::isnan(loading.bottom_wall) ? box.lower.z - gap : loading.bottom_wall;
+  const double top = std::isnan(loading.top_wall) ? box.upper.z + gap : loading.top_wall;
+  system_->add_wall({{0, 0, bottom}, {0, 0, 1}, {}});
+  system_->add_wall({{0, 0, top}, {0, 0, -1}, {}});
+  if (loading.lateral_boundary == LateralBoundary::kWalls)
+    for (int a = 0; a < 2; ++a) {
+      Vec3 normal;
+      normal[a] = 1.0;
+      Vec3 low, high;
+      low[a] = box.lower[a] - gap;
+      high[a] = box.upper[a] + gap;
+      system_->add_wall({low, normal, {}});
+      system_->add_wall({high, -normal, {}});
+    }
+  system_->bond_initial_contacts();
+  system_->initialize();
+
+  height_ = box.upper.z - box.lower.z;
+  area_ = (box.upper.x - box.lower.x) * (box.upper.y - box.lower.y);
+  top_wall_start_ = top;
+  for (const Vec3& p : request_.control_points) carriers_.push_back(carrier_sphere(request_.spheres, p));
+
+  // Loading rate (DESIGN.md §4): the target strain is reached after loading_transit_times P-wave transit
+  // times of the sample, c = sqrt(E / rho) with E the stiffest modulus set (bond + its linear group, or the
+  // contact model), after a linear velocity ramp over one transit time.
+  const double modulus =
+      std::max(system_->bonds().empty() ? 0.0 : engine.bond.young_modulus + engine.bonded_linear.young_modulus,
+               engine.contact.young_modulus);
+  transit_time_ = height_ / std::sqrt(modulus / (engine.density * engine.mass_scale));
+  const double duration_default = loading.loading_transit_times * transit_time_;
+  ramp_time_ = std::min(transit_time_, 0.5 * duration_default);
+  const double travel = request_.target_strain * height_;
+  loading_velocity_ =
+      loading.loading_velocity > 0 ? loading.loading_velocity : travel / (duration_default - 0.5 * ramp_time_);
+  if (loading.loading_velocity > 0) ramp_time_ = std::min(ramp_time_, travel / loading_velocity_);
+  const double duration = travel / loading_velocity_ + 0.5 * ramp_time_;
+  const double expected_steps = duration / system_->time_step();
+  if (expected_steps > 1e11)
+    throw InputError(fmt::format("the run would need {:.3g} steps; raise loading_velocity", expected_steps));
+  row_interval_ = std::max<std::int64_t>(1, std::llround(expected_steps / loading.stress_rows));
+
+  if (!request_.out_dir.empty()) ensure_directory(request_.out_dir + "/frames");
+  record_row();
+  if (!request_.out_dir.empty()) write_frame(0.0);
+}
+
+CompressionRun::~CompressionRun() = default;
+
+double CompressionRun::strain() const { return (top_wall_start_ - system_->walls()[top_wall_].point.z) / height_; }
+
+void CompressionRun::update_control_displacements(std::vector<Vec3>& out) const {
+  const Particles& p = system_->particles();
+  out.resize(carriers_.size());
+  for (std::size_t k = 0; k < carriers_.size(); ++k) {
+    const std::size_t c = carriers_[k];
+    out[k] = control_point_displacement(request_.control_points[k], p.initial_position[c],
+                                        p.position[c] - p.initial_position[c], p.rotation[c]);
+  }
+}
+
+void CompressionRun::record_row() {
+  const DemSystem& s = *system_;
+  StressStrainRow row;
+  row.step = s.step_count();
+  row.time = s.time();
+  row.strain = strain();
+  row.top_force_z = s.wall_force(top_wall_).z;
+  row.bottom_force_z = s.wall_force(bottom_wall_).z;
+  row.stress_zz = 0.5 * (row.top_force_z - row.bottom_force_z) / area_;
+  row.kinetic_energy = s.kinetic_energy();
+  row.elastic_energy = s.elastic_energy();
+  if (!std::isfinite(row.kinetic_energy) || !std::isfinite(row.stress_zz))
+    throw RunError(fmt::format("blow-up at step {}: non-finite energy or stress", row.step));
+  const InteractionCounts counts = s.counts();
+  row.bonds_intact = static_cast<std::int64_t>(counts.bonds_intact);
+  row.bonds_broken = static_cast<std::int64_t>(counts.bonds_broken);
+  row.contacts = static_cast<std::int64_t>(counts.contacts);
+  rows_.push_back(row);
+}
+
+void CompressionRun::record_strain_crossings(double previous_strain) {
+  const double current = strain();
+  if (next_record_ >= record_strains_.size() || current < record_strains_[next_record_]) return;
+  const std::vector<Vec3>& previous_displacements = previous_displacements_;
+  std::vector<Vec3>& now = current_displacements_;
+  update_control_displacements(now);
+  while (next_record_ < record_strains_.size() && current >= record_strains_[next_record_]) {
+    const double target = record_strains_[next_record_];
+    // Displacements are interpolated to the recorded strain between the two steps around it.
+    const double w = current > previous_strain ? (target - previous_strain) / (current - previous_strain) : 1.0;
+    for (std::size_t k = 0; k < now.size(); ++k)
+      point_records_.push_back(
+          {static_cast<std::int32_t>(k), target, previous_displacements[k] + w * (now[k] - previous_displacements[k])});
+    if (!request_.out_dir.empty()) write_frame(target);
+    ++next_record_;
+  }
+}
+
+bool CompressionRun::run(std::int64_t max_steps) {
+  const double start = wall_seconds();
+  if (last_progress_ == 0.0) last_progress_ = start;
+  Wall& top = system_->walls()[top_wall_];
+  for (std::int64_t done = 0; !finished_ && (max_steps < 0 || done < max_steps); ++done) {
+    const double t_mid = system_->time() + 0.5 * system_->time_step();
+    top.velocity = {0, 0, -loading_velocity_ * std::min(1.0, t_mid / ramp_time_)};
+    const double previous_strain = strain();
+    update_control_displacements(previous_displacements_);
+    system_->step();
+    record_strain_crossings(previous_strain);
+    finished_ = strain() >= request_.target_strain;
+    if (finished_ || system_->step_count() % row_interval_ == 0) record_row();
+    if (request_.progress && (system_->step_count() & 63) == 0) {
+      const double now = wall_seconds();
+      if (now - last_progress_ >= 2.0) {
+        const double fraction = strain() / request_.target_strain;
+        const double elapsed = wall_seconds_ + now - start;
+        std::fprintf(stderr, "dem: step %lld  strain %.4g / %.4g (%.1f%%)  elapsed %.0f s  remaining ~%.0f s%s",
+                     static_cast<long long>(system_->step_count()), strain(), request_.target_strain, 100.0 * fraction,
+                     elapsed, fraction > 0 ? elapsed * (1.0 - fraction) / fraction : 0.0, isatty(2) ? "\r" : "\n");
+        last_progress_ = now;
+      }
+    }
+  }
+  if (request_.progress && isatty(2)) std::fprintf(stderr, "\n");
+  wall_seconds_ += wall_seconds() - start;
+  return finished_;
+}
+
+void CompressionRun::write_frame(double strain_label) {
+  const DemSystem& s = *system_;
+  const Particles& p = s.particles();
+  vtk::PolyData data;
+  vtk::Array radius{"radius", 1, {}}, displacement{"displacement", 3, {}}, velocity{"velocity", 3, {}};
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    const Vec3 u = p.position[k] - p.initial_position[k];
+    for (int a = 0; a < 3; ++a) {
+      data.points.push_back(p.position[k][a]);
+      displacement.values.push_back(u[a]);
+      velocity.values.push_back(p.velocity[k][a]);
+    }
+    radius.values.push_back(p.radius[k]);
+  }
+  data.point_data = {radius, displacement, velocity};
+  // Bonds as lines (PFC pb_state code and the force on piece 2); bonds across a periodic boundary are not drawn.
+  vtk::Array state{"bond_state", 1, {}}, force{"bond_force", 1, {}}, normal{"bond_normal_force", 1, {}},
+      tensile{"bond_tensile_stress", 1, {}}, shear{"bond_shear_stress", 1, {}};
+  const BondStrength strength(request_.params.engine.bond);
+  for (std::size_t b = 0; b < s.bonds().size(); ++b) {
+    const Bond& bond = s.bonds()[b];
+    if (bond.pair.shift_x != 0 || bond.pair.shift_y != 0) continue;
+    data.lines.emplace_back(bond.pair.i, bond.pair.j);
+    state.values.push_back(static_cast<double>(bond.state));
+    force.values.push_back(norm(s.bond_load(b).force));
+    normal.values.push_back(bond.history.normal_force);
+    const BondStress stress = parallel_bond_stress(strength, bond.section, bond.history);
+    tensile.values.push_back(stress.tensile);
+    shear.values.push_back(stress.shear);
+  }
+  data.line_data = {state, force, normal, tensile, shear};
+  const std::string name = fmt::format("frames/dem_{:04d}.vtp", frames_.size());
+  vtk::write_vtp(request_.out_dir + "/" + name, data);
+  frames_.emplace_back(strain_label, name);
+}
+
+void CompressionRun::save_checkpoint(const std::string& path) const {
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream out(partial, std::ios::binary);
+    if (!out) throw InputError(fmt::format("cannot write checkpoint {}", path));
+    system_->save_checkpoint(out);
+    out.write(kDriverMagic, sizeof kDriverMagic);
+    binary::write_string(out, run_signature(request_));
+    binary::write_vector(out, rows_);
+    binary::write_vector(out, point_records_);
+    binary::write_value(out, static_cast<std::uint64_t>(frames_.size()));
+    for (const auto& [label, name] : frames_) {
+      binary::write_value(out, label);
+      binary::write_string(out, name);
+    }
+    binary::write_value(out, next_record_);
+    binary::write_value(out, static_cast<std::uint8_t>(finished_));
+    binary::write_value(out, wall_seconds_);
+    if (!out) throw InputError(fmt::format("cannot write checkpoint {}", path));
+  }
+  std::filesystem::rename(partial, path);  // a crash while writing leaves the previous checkpoint intact
+}
+
+void CompressionRun::restore(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(fmt::format("cannot open checkpoint {}", path));
+  try {
+    system_->load_checkpoint(in);
+    char magic[sizeof kDriverMagic];
+    in.read(magic, sizeof magic);
+    if (!in || !std::equal(magic, magic + sizeof magic, kDriverMagic)) throw InputError("driver state missing");
+    if (binary::read_string(in) != run_signature(request_))
+      throw InputError("it was written with other parameters, strains, spheres or control points");
+    binary::read_vector(in, rows_);
+    binary::read_vector(in, point_records_);
+    std::uint64_t frames = 0;
+    binary::read_value(in, frames);
+    frames_.clear();
+    for (std::uint64_t k = 0; k < frames; ++k) {
+      double label = 0;
+      binary::read_value(in, label);
+      frames_.emplace_back(label, binary::read_string(in));
+    }
+    binary::read_value(in, next_record_);
+    std::uint8_t finished = 0;
+    binary::read_value(in, finished);
+    finished_ = finished != 0;
+    binary::read_value(in, wall_seconds_);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("checkpoint {}: {}", path, e.what()));
+  }
+  restarted_from_ = path;
+}
+
+nlohmann::json CompressionRun::summary() const {
+  const DemSystem& s = *system_;
+  nlohmann::json j = run_info();
+  j["units"] = "voxel units (1 voxel = 1 m by default, DESIGN.md §2), SI otherwise; stress compression positive";
+  j["parameters"] = to_json(request_.params);
+  j["spheres"] = s.particles().size();
+  j["bonds"] = s.bonds().size();
+  j["time_step"] = s.time_step();
+  j["stable_time_step"] = s.stable_time_step();
+  j["smallest_stable_time_step"] = s.smallest_stable_time_step();
+  j["steps"] = s.step_count();
+  j["neighbour_rebuilds"] = s.neighbour_rebuilds();
+  j["sample_height"] = height_;
+  j["loaded_area"] = area_;
+  j["transit_time"] = transit_time_;
+  j["loading_velocity"] = loading_velocity_;
+  j["ramp_time"] = ramp_time_;
+  j["target_strain"] = request_.target_strain;
+  j["final_strain"] = strain();
+  j["record_strains"] = record_strains_;
+  j["finished"] = finished_;
+  const CompressionParams& loading = request_.params.compression;
+  const double from =
+      std::isnan(loading.modulus_strain_from) ? 0.25 * request_.target_strain : loading.modulus_strain_from;
+  const double to = std::isnan(loading.modulus_strain_to) ? 0.75 * request_.target_strain : loading.modulus_strain_to;
+  j["modulus"] = {{"strain_from", from}, {"strain_to", to}, {"formula", "(stress2 - stress1) / (strain2 - strain1)"}};
+  j["modulus"]["value"] =
+      finished_ && to <= strain() ? nlohmann::json(two_point_modulus(rows_, from, to)) : nlohmann::json(nullptr);
+  // Quasi-static index: kinetic / elastic energy, worst over the modulus window and at the end. (Early in the
+  // run the affine velocity field alone makes it large: KE/E ~ (target/strain)^2 / (3 transit_times^2).)
+  double worst = 0;
+  for (const StressStrainRow& r : rows_)
+    if (r.strain >= from && r.strain <= to && r.elastic_energy > 0)
+      worst = std::max(worst, r.kinetic_energy / r.elastic_energy);
+  const StressStrainRow& last = rows_.back();
+  j["quasi_static_index"] = {{"max_in_modulus_window", worst},
+                             {"final", last.elastic_energy > 0 ? last.kinetic_energy / last.elastic_energy : 0.0}};
+  j["bonds_broken"] = last.bonds_broken;
+  j["breaks"] = s.breaks().size();
+  j["wall_s"] = wall_seconds_;
+  if (!restarted_from_.empty()) j["restarted_from"] = restarted_from_;
+  return j;
+}
+
+void CompressionRun::write_outputs() const {
+  const std::string& dir = request_.out_dir;
+  if (dir.empty()) return;
+  ensure_directory(dir);
+  const auto open = [](const std::string& path) {
+    std::ofstream out(path);
+    if (!out) throw InputError(fmt::format("cannot write {}", path));
+    return out;
+  };
+  {
+    std::ofstream out = open(dir + "/stress_strain.csv");
+    out << "step,time,strain,stress_zz,top_force_z,bottom_force_z,kinetic_energy,elastic_energy,bonds_intact,"
+           "bonds_broken,contacts\n";
+    for (const StressStrainRow& r : rows_)
+      out << fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", r.step, r.time, r.strain, r.stress_zz, r.top_force_z,
+                         r.bottom_force_z, r.kinetic_energy, r.elastic_energy, r.bonds_intact, r.bonds_broken,
+                         r.contacts);
+  }
+  {
+    std::ofstream out = open(dir + "/points.csv");
+    out << "point,strain,ux,uy,uz\n";
+    for (const PointRecord& r : point_records_)
+      out << fmt::format("{},{},{},{},{}\n", request_.control_point_names[r.point], r.strain, r.displacement.x,
+                         r.displacement.y, r.displacement.z);
+  }
+  {
+    std::ofstream out = open(dir + "/breaks.csv");
+    out << "step,time,bond,sphere_i,sphere_j,mode,x,y,z\n";
+    for (const BondBreak& b : system_->breaks()) {
+      const Bond& bond = system_->bonds()[b.bond];
+      out << fmt::format("{},{},{},{},{},{},{},{},{}\n", b.step, b.time, b.bond, bond.pair.i, bond.pair.j,
+                         b.mode == BondState::kBrokenTension ? "tension" : "shear", b.location.x, b.location.y,
+                         b.location.z);
+    }
+  }
+  write_json(dir + "/run.json", summary());
+  vtk::write_pvd(dir + "/dem.pvd", frames_);
+}
+
+}  // namespace demfem::dem

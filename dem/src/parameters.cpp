@@ -1,0 +1,286 @@
+#include "demfem/dem/parameters.hpp"
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <functional>
+#include <sstream>
+
+#include "demfem/common/error.hpp"
+
+namespace demfem::dem {
+namespace {
+
+using Json = nlohmann::json;
+
+/// One accepted key: how to set it from a TOML value and how to report it.
+struct Key {
+  std::string name;
+  std::function<void(DemParameters&, const toml::node&)> set;
+  std::function<Json(const DemParameters&)> get;
+};
+
+double as_number(const std::string& name, const toml::node& node) {
+  if (const auto v = node.value<double>()) return *v;
+  throw InputError(fmt::format("dem parameter {} must be a number", name));
+}
+
+std::string as_string(const std::string& name, const toml::node& node) {
+  if (const auto v = node.value<std::string>()) return *v;
+  throw InputError(fmt::format("dem parameter {} must be a string", name));
+}
+
+/// A numeric key bound to one double (or several, e.g. damping ratios shared by both linear groups).
+Key number_key(const std::string& name, std::function<std::vector<double*>(DemParameters&)> fields) {
+  return {name,
+          [name, fields](DemParameters& p, const toml::node& node) {
+            const double value = as_number(name, node);
+            for (double* field : fields(p)) *field = value;
+          },
+          [fields](const DemParameters& p) {
+            const double value = *fields(const_cast<DemParameters&>(p)).front();
+            return std::isnan(value) ? Json("auto") : Json(value);
+          }};
+}
+
+/// A string key with a fixed set of choices mapped onto an enum.
+template <class Enum>
+Key choice_key(const std::string& name, std::vector<std::pair<std::string, Enum>> choices,
+               std::function<Enum&(DemParameters&)> field) {
+  return {name,
+          [name, choices, field](DemParameters& p, const toml::node& node) {
+            const std::string text = as_string(name, node);
+            std::string known;
+            for (const auto& [label, value] : choices) {
+              if (label == text) {
+                field(p) = value;
+                return;
+              }
+              known += (known.empty() ? "" : ", ") + label;
+            }
+            throw InputError(fmt::format("dem parameter {} = '{}' is not one of {}", name, text, known));
+          },
+          [choices, field](const DemParameters& p) {
+            const Enum value = field(const_cast<DemParameters&>(p));
+            for (const auto& [label, v] : choices)
+              if (v == value) return Json(label);
+            return Json(nullptr);
+          }};
+}
+
+const std::vector<Key>& keys() {
+  static const std::vector<Key> all = [] {
+    std::vector<Key> k;
+    auto one = [](auto accessor) {
+      return [accessor](DemParameters& p) { return std::vector<double*>{&accessor(p)}; };
+    };
+    // Parallel bond group (Table 1).
+    k.push_back(
+        number_key("bond_young_modulus", one([](DemParameters& p) -> double& { return p.engine.bond.young_modulus; })));
+    k.push_back(number_key("bond_stiffness_ratio",
+                           one([](DemParameters& p) -> double& { return p.engine.bond.stiffness_ratio; })));
+    k.push_back(number_key("bond_tensile_strength",
+                           one([](DemParameters& p) -> double& { return p.engine.bond.tensile_strength; })));
+    k.push_back(number_key("bond_cohesion", one([](DemParameters& p) -> double& { return p.engine.bond.cohesion; })));
+    k.push_back(number_key("bond_friction_angle",
+                           one([](DemParameters& p) -> double& { return p.engine.bond.friction_angle; })));
+    k.push_back(number_key("bond_radius_multiplier",
+                           one([](DemParameters& p) -> double& { return p.engine.bond.radius_multiplier; })));
+    k.push_back(number_key("bond_moment_contribution",
+                           one([](DemParameters& p) -> double& { return p.engine.bond.moment_contribution; })));
+    k.push_back(number_key("bond_gap", one([](DemParameters& p) -> double& { return p.engine.bond_gap; })));
+    // Linear group of the parallel-bond model.
+    k.push_back(number_key("bonded_young_modulus",
+                           one([](DemParameters& p) -> double& { return p.engine.bonded_linear.young_modulus; })));
+    k.push_back(number_key("bonded_stiffness_ratio",
+                           one([](DemParameters& p) -> double& { return p.engine.bonded_linear.stiffness_ratio; })));
+    k.push_back(number_key("bonded_friction",
+                           one([](DemParameters& p) -> double& { return p.engine.bonded_linear.friction; })));
+    // Damp group: one pair of ratios for every contact.
+    k.push_back(number_key("normal_damping_ratio", [](DemParameters& p) {
+      return std::vector<double*>{&p.engine.bonded_linear.normal_damping_ratio, &p.engine.contact.normal_damping_ratio};
+    }));
+    k.push_back(number_key("shear_damping_ratio", [](DemParameters& p) {
+      return std::vector<double*>{&p.engine.bonded_linear.shear_damping_ratio, &p.engine.contact.shear_damping_ratio};
+    }));
+    k.push_back(
+        {"slip_limit",  // which force the Coulomb limit caps, for every linear contact
+         [](DemParameters& p, const toml::node& node) {
+           const std::string text = as_string("slip_limit", node);
+           if (text != "spring" && text != "total")
+             throw InputError(fmt::format("dem parameter slip_limit = '{}' is not one of spring, total", text));
+           p.engine.bonded_linear.slip_limits_total_force = p.engine.contact.slip_limits_total_force = text == "total";
+         },
+         [](const DemParameters& p) { return Json(p.engine.contact.slip_limits_total_force ? "total" : "spring"); }});
+    // Linear contact model (walls and contacts created during loading).
+    k.push_back(number_key("contact_young_modulus",
+                           one([](DemParameters& p) -> double& { return p.engine.contact.young_modulus; })));
+    k.push_back(number_key("contact_stiffness_ratio",
+                           one([](DemParameters& p) -> double& { return p.engine.contact.stiffness_ratio; })));
+    k.push_back(
+        number_key("contact_friction", one([](DemParameters& p) -> double& { return p.engine.contact.friction; })));
+    k.push_back(number_key("contact_reference_gap",
+                           one([](DemParameters& p) -> double& { return p.engine.contact_reference_gap; })));
+    // Bodies, integration, neighbour search.
+    k.push_back(number_key("density", one([](DemParameters& p) -> double& { return p.engine.density; })));
+    k.push_back(number_key("mass_scale", one([](DemParameters& p) -> double& { return p.engine.mass_scale; })));
+    k.push_back(number_key("local_damping", one([](DemParameters& p) -> double& { return p.engine.local_damping; })));
+    k.push_back(choice_key<StiffnessLength>(
+        "stiffness_length",
+        {{"creation_distance", StiffnessLength::kCreationDistance}, {"radius_sum", StiffnessLength::kRadiusSum}},
+        [](DemParameters& p) -> StiffnessLength& { return p.engine.stiffness_length; }));
+    k.push_back(number_key("time_step", one([](DemParameters& p) -> double& { return p.engine.time_step; })));
+    k.push_back(
+        number_key("time_step_safety", one([](DemParameters& p) -> double& { return p.engine.time_step_safety; })));
+    k.push_back(number_key("skin", one([](DemParameters& p) -> double& { return p.engine.skin; })));
+    // Compression driver.
+    k.push_back(choice_key<LateralBoundary>(
+        "lateral_boundary",
+        {{"free", LateralBoundary::kFree},
+         {"walls", LateralBoundary::kWalls},
+         {"periodic", LateralBoundary::kPeriodic}},
+        [](DemParameters& p) -> LateralBoundary& { return p.compression.lateral_boundary; }));
+    k.push_back(number_key("loading_velocity",
+                           one([](DemParameters& p) -> double& { return p.compression.loading_velocity; })));
+    k.push_back(number_key("loading_transit_times",
+                           one([](DemParameters& p) -> double& { return p.compression.loading_transit_times; })));
+    k.push_back(number_key("bottom_wall", one([](DemParameters& p) -> double& { return p.compression.bottom_wall; })));
+    k.push_back(number_key("top_wall", one([](DemParameters& p) -> double& { return p.compression.top_wall; })));
+    k.push_back(number_key("modulus_strain_from",
+                           one([](DemParameters& p) -> double& { return p.compression.modulus_strain_from; })));
+    k.push_back(number_key("modulus_strain_to",
+                           one([](DemParameters& p) -> double& { return p.compression.modulus_strain_to; })));
+    k.push_back({"stress_rows",
+                 [](DemParameters& p, const toml::node& node) {
+                   const auto v = node.value<int64_t>();
+                   if (!v || *v < 1 || *v > 1000000)
+                     throw InputError("dem parameter stress_rows must be an integer in [1, 1e6]");
+                   p.compression.stress_rows = static_cast<int>(*v);
+                 },
+                 [](const DemParameters& p) { return Json(p.compression.stress_rows); }});
+    return k;
+  }();
+  return all;
+}
+
+const Key& find_key(const std::string& name) {
+  for (const Key& k : keys())
+    if (k.name == name) return k;
+  throw InputError(fmt::format("unknown dem parameter '{}'", name));
+}
+
+toml::table parse_case(const std::string& case_path) {
+  try {
+    return toml::parse_file(case_path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream where;
+    where << e.source().begin;
+    throw InputError(fmt::format("{}: {} ({})", case_path, e.description(), where.str()));
+  }
+}
+
+}  // namespace
+
+void EngineParams::validate() const {
+  bond.validate();
+  bonded_linear.validate("bonded");
+  contact.validate("contact");
+  require_non_negative("bond_gap", bond_gap);
+  require_non_negative("contact_reference_gap", contact_reference_gap);
+  require_positive("density", density);
+  require_positive("mass_scale", mass_scale);
+  require_non_negative("local_damping", local_damping);
+  if (local_damping >= 1.0) throw InputError("local_damping must be below 1");
+  require_non_negative("time_step", time_step);
+  require_positive("time_step_safety", time_step_safety);
+  if (time_step_safety > 1.0) throw InputError("time_step_safety must not exceed 1");
+  require_non_negative("skin", skin);
+}
+
+void CompressionParams::validate() const {
+  require_non_negative("loading_velocity", loading_velocity);
+  require_positive("loading_transit_times", loading_transit_times);
+  for (const auto& [name, value] :
+       {std::pair{"bottom_wall", bottom_wall}, std::pair{"top_wall", top_wall},
+        std::pair{"modulus_strain_from", modulus_strain_from}, std::pair{"modulus_strain_to", modulus_strain_to}})
+    if (std::isinf(value)) throw InputError(fmt::format("{} is not a finite number", name));
+  if (!std::isnan(bottom_wall) && !std::isnan(top_wall) && !(top_wall > bottom_wall))
+    throw InputError(fmt::format("walls overlap: top_wall {} is not above bottom_wall {}", top_wall, bottom_wall));
+  if (!std::isnan(modulus_strain_from) && !std::isnan(modulus_strain_to) && !(modulus_strain_to > modulus_strain_from))
+    throw InputError("modulus_strain_to must be greater than modulus_strain_from");
+}
+
+void set_parameter(DemParameters& params, const std::string& key, const std::string& value_text) {
+  const Key& k = find_key(key);
+  toml::table parsed;
+  try {
+    parsed = toml::parse("value = " + value_text);
+  } catch (const toml::parse_error&) {
+    try {  // a bare word such as radius_sum is taken as a string
+      parsed = toml::parse("value = \"" + value_text + "\"");
+    } catch (const toml::parse_error&) {
+      throw InputError(fmt::format("dem parameter {}: cannot read value '{}'", key, value_text));
+    }
+  }
+  k.set(params, *parsed.get("value"));
+}
+
+void apply_overrides(DemParameters& params, const std::vector<std::string>& assignments) {
+  for (const std::string& assignment : assignments) {
+    const auto eq = assignment.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw InputError(fmt::format("--set expects key=value, got '{}'", assignment));
+    set_parameter(params, assignment.substr(0, eq), assignment.substr(eq + 1));
+  }
+}
+
+void load_case_parameters(DemParameters& params, const std::string& case_path) {
+  const toml::table table = parse_case(case_path);
+  const toml::node* dem = table.get("dem");
+  if (!dem) return;
+  const toml::table* dem_table = dem->as_table();
+  if (!dem_table) throw InputError(fmt::format("{}: [dem] must be a table", case_path));
+  for (const auto& [name, node] : *dem_table) {
+    try {
+      find_key(std::string(name.str())).set(params, node);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: {}", case_path, e.what()));
+    }
+  }
+}
+
+std::vector<NamedPoint> load_case_points(const std::string& case_path) {
+  const toml::table table = parse_case(case_path);
+  std::vector<NamedPoint> points;
+  const toml::node* section = table.get("points");
+  if (!section) return points;
+  if (!section->as_table()) throw InputError(fmt::format("{}: [points] must be a table", case_path));
+  for (const auto& [name, node] : *section->as_table()) {
+    const toml::array* xyz = node.as_array();
+    double v[3];
+    bool ok = xyz && xyz->size() == 3;
+    for (std::size_t a = 0; ok && a < 3; ++a) {
+      const auto value = xyz->get(a)->value<double>();
+      ok = value.has_value() && std::isfinite(*value);
+      if (ok) v[a] = *value;
+    }
+    if (!ok) throw InputError(fmt::format("{}: point {} must be [x, y, z] with finite numbers", case_path, name.str()));
+    points.push_back({std::string(name.str()), v[0], v[1], v[2]});
+  }
+  return points;
+}
+
+nlohmann::json to_json(const DemParameters& params) {
+  Json j = Json::object();
+  for (const Key& k : keys()) j[k.name] = k.get(params);
+  return j;
+}
+
+std::vector<std::string> parameter_keys() {
+  std::vector<std::string> names;
+  for (const Key& k : keys()) names.push_back(k.name);
+  return names;
+}
+
+}  // namespace demfem::dem

@@ -1,0 +1,74 @@
+#include "demfem/dem/peer_scene.hpp"
+
+#include <cmath>
+
+#include "demfem/common/error.hpp"
+
+namespace demfem::dem {
+
+PeerSceneSpec peer_scene_spec(PeerLattice lattice) {
+  PeerSceneSpec spec;
+  spec.lattice = lattice;
+  if (lattice == PeerLattice::kFaceCentredCubic) {
+    spec.cells_x = 22, spec.cells_y = 22, spec.cells_z = 21;
+    // The peers' 5e-6 s exceeds the damped rotational limit of FCC (12 tangential dashpots on
+    // I = 0.4 m R^2: about 2.7e-6 s); the peers survive only because slip caps their dashpots. Our engine
+    // refuses that step, so FCC runs at its own stable step; it is a throughput scene, not a force check.
+    spec.time_step = 0.0;
+  }
+  return spec;
+}
+
+PeerScene make_peer_scene(const PeerSceneSpec& spec) {
+  if (spec.cells_x < 1 || spec.cells_y < 1 || spec.cells_z < 2)
+    throw InputError("peer scene needs at least 1 x 1 x 2 cells");
+  const double contact_distance = spec.spacing_factor * 2.0 * spec.radius;
+  const bool fcc = spec.lattice == PeerLattice::kFaceCentredCubic;
+  // SC: lattice constant = contact distance; FCC: nearest neighbours along face diagonals, a = sqrt(2) d.
+  const double a = fcc ? std::sqrt(2.0) * contact_distance : contact_distance;
+  std::vector<Vec3> basis = {{0, 0, 0}};
+  if (fcc) basis = {{0, 0, 0}, {0.5, 0.5, 0}, {0.5, 0, 0.5}, {0, 0.5, 0.5}};
+  std::vector<Sphere> spheres;
+  for (int k = 0; k < spec.cells_z; ++k)
+    for (int j = 0; j < spec.cells_y; ++j)
+      for (int i = 0; i < spec.cells_x; ++i)
+        for (const Vec3& b : basis)
+          spheres.push_back({(i + b.x + 0.25) * a, (j + b.y + 0.25) * a, (k + b.z) * a + spec.radius, spec.radius});
+  double top_z = 0;
+  for (const Sphere& s : spheres) top_z = std::max(top_z, s.z);
+
+  EngineParams params;
+  // k_n = k_t = E pi R^2 / (2R) = 3141.59 N/m, mu, beta; Coulomb limit on spring + dashpot as the peers do.
+  params.contact = {2e6, 1.0, 0.577, 0.5, 0.5, true};
+  params.contact_reference_gap = 0.0;  // contact while the spheres overlap
+  params.stiffness_length = StiffnessLength::kRadiusSum;
+  params.density = 2700;
+  params.time_step = spec.time_step;
+  params.skin = spec.skin;
+  Periodicity periodic;
+  periodic.periodic[0] = periodic.periodic[1] = true;
+  periodic.length[0] = spec.cells_x * a;
+  periodic.length[1] = spec.cells_y * a;
+
+  PeerScene scene;
+  scene.system = std::make_unique<DemSystem>(params, spheres, periodic);
+  for (std::size_t k = 0; k < spheres.size(); ++k) {
+    if (spheres[k].z == spec.radius) {
+      scene.system->prescribe_velocity(k, {});
+      scene.bottom_platen.push_back(k);
+    } else if (spheres[k].z == top_z) {
+      scene.system->prescribe_velocity(k, {0, 0, -spec.platen_speed});
+      scene.top_platen.push_back(k);
+    }
+  }
+  scene.system->initialize();
+  return scene;
+}
+
+double top_platen_force(const PeerScene& scene) {
+  double force = 0;
+  for (std::size_t k : scene.top_platen) force += scene.system->particles().force[k].z;
+  return force;
+}
+
+}  // namespace demfem::dem

@@ -1,0 +1,763 @@
+#include "demfem/dem/system.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <istream>
+#include <limits>
+#include <ostream>
+
+#include "binary_io.hpp"
+#include "demfem/common/error.hpp"
+
+namespace demfem::dem {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+/// Below this many spheres the step runs on one thread: a parallel region costs more than it saves, and on
+/// a loaded machine waiting for a descheduled thread can cost milliseconds.
+constexpr std::int64_t kParallelThreshold = 4096;
+
+/// Contact point and relative motion of two spheres (dem-model.md §1.1, §1.4): the contact point lies
+/// in the middle of the gap, lever arms r_1 = a_1 n and r_2 = -a_2 n with a = R + g/2, so the relative
+/// contact velocity is v_2 - v_1 - (a_2 omega_2 + a_1 omega_1) x n and the torque of a contact force F
+/// is -a (n x F) on either piece.
+struct PairGeometry {
+  ContactMotion motion;
+  double arm_first = 0, arm_second = 0;
+
+  /// n x F for a force F on piece 2: the torques about the centres are -a_1 (n x F) and -a_2 (n x F).
+  Vec3 lever(const Vec3& force) const { return cross(motion.normal, force); }
+};
+
+inline __attribute__((always_inline)) PairGeometry pair_geometry(const Particles& p, std::size_t i, std::size_t j,
+                                                                 const Vec3& branch, double distance,
+                                                                 double inverse_distance, const Vec3& previous_normal,
+                                                                 double dt) {
+  PairGeometry g;
+  const Vec3 normal = branch * inverse_distance;
+  const double gap = distance - p.radius[i] - p.radius[j];
+  g.arm_first = p.radius[i] + 0.5 * gap;
+  g.arm_second = p.radius[j] + 0.5 * gap;
+  const Vec3& wi = p.angular_velocity[i];
+  const Vec3& wj = p.angular_velocity[j];
+  const Vec3 velocity = p.velocity[j] - p.velocity[i] - cross(g.arm_second * wj + g.arm_first * wi, normal);
+  g.motion = ContactMotion::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt);
+  return g;
+}
+
+/// Branch vectors, centre distances and their inverses of a run of pairs, computed ahead of the force laws:
+/// the square roots and divisions of consecutive pairs are independent, so they overlap (or vectorise)
+/// instead of heading each pair's dependency chain.
+constexpr int kPairBatch = 16;
+struct PairBatch {
+  Vec3 branch[kPairBatch];
+  double distance2[kPairBatch], distance[kPairBatch], inverse[kPairBatch];
+
+  template <class KeyOf>
+  void measure(const DemSystem& system, int count, KeyOf key_of) {
+    for (int t = 0; t < count; ++t) {
+      branch[t] = system.branch(key_of(t));
+      distance2[t] = norm2(branch[t]);
+    }
+    for (int t = 0; t < count; ++t) distance[t] = std::sqrt(distance2[t]);
+    for (int t = 0; t < count; ++t) inverse[t] = 1.0 / distance[t];
+  }
+};
+
+/// Sphere (piece 2) against wall (piece 1).
+inline PairGeometry wall_geometry(const Particles& p, const Wall& wall, std::size_t k, double dt) {
+  PairGeometry g;
+  const double gap = dot(p.position[k] - wall.point, wall.normal) - p.radius[k];
+  g.arm_second = p.radius[k] + 0.5 * gap;
+  const Vec3& w = p.angular_velocity[k];
+  const Vec3 velocity = p.velocity[k] - wall.velocity - cross(g.arm_second * w, wall.normal);
+  g.motion = ContactMotion::from(wall.normal, wall.normal, gap, velocity, w, 0.5 * dot(w, wall.normal), dt);
+  return g;
+}
+
+/// Cundall's local damping on one body (dem-model.md §1.6): F_d = -alpha |F| sign(v) per component.
+void apply_local_damping(double alpha, const Vec3& velocity, Vec3& load) {
+  for (int a = 0; a < 3; ++a)
+    if (velocity[a] != 0.0) load[a] -= alpha * std::abs(load[a]) * (velocity[a] > 0.0 ? 1.0 : -1.0);
+}
+
+constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'F', 'E', 'M', 'C', '1'};
+
+using binary::read_value;
+using binary::read_vector;
+using binary::write_value;
+using binary::write_vector;
+
+}  // namespace
+
+DemSystem::DemSystem(const EngineParams& params, const std::vector<Sphere>& spheres, const Periodicity& periodicity)
+    : params_(params), periodicity_(periodicity) {
+  params_.validate();
+  if (spheres.empty()) throw InputError("the sphere model holds no spheres");
+  if (spheres.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max() / 4))
+    throw InputError("too many spheres for 32-bit indices");
+  for (int a = 0; a < 2; ++a)
+    if (periodicity_.periodic[a]) {
+      require_finite("periodic lower bound", periodicity_.lower[a]);
+      require_positive("periodic length", periodicity_.length[a]);
+    }
+  const std::size_t n = spheres.size();
+  Particles& p = particles_;
+  p.position.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const Sphere& s = spheres[k];
+    for (double v : {s.x, s.y, s.z})
+      if (!std::isfinite(v)) throw InputError(fmt::format("sphere {} has a non-finite coordinate", k));
+    if (!(s.r > 0) || !std::isfinite(s.r))
+      throw InputError(fmt::format("sphere {} has radius {}, not positive", k, s.r));
+    p.position[k] = {s.x, s.y, s.z};
+    p.radius.push_back(s.r);
+    const double mass = params_.mass_scale * params_.density * 4.0 / 3.0 * kPi * s.r * s.r * s.r;
+    p.mass.push_back(mass);
+    p.inertia.push_back(0.4 * mass * s.r * s.r);
+    p.inv_mass.push_back(1.0 / mass);
+    p.inv_inertia.push_back(1.0 / p.inertia.back());
+  }
+  p.initial_position = p.position;
+  p.velocity.assign(n, Vec3{});
+  p.angular_velocity.assign(n, Vec3{});
+  p.rotation.assign(n, Vec3{});
+  p.force.assign(n, Vec3{});
+  p.torque.assign(n, Vec3{});
+  p.prescribed.assign(n, 0);
+  min_radius_ = *std::min_element(p.radius.begin(), p.radius.end());
+  double mean_radius = 0;
+  for (double r : p.radius) mean_radius += r;
+  mean_radius /= static_cast<double>(n);
+  skin_ = params_.skin > 0 ? params_.skin : 0.2 * mean_radius;
+  max_range_ = params_.contact_reference_gap;
+}
+
+void DemSystem::add_wall(const Wall& wall) {
+  if (initialized_) throw InputError("walls must be added before the system is initialised");
+  for (double v : {wall.point.x, wall.point.y, wall.point.z, wall.normal.x, wall.normal.y, wall.normal.z,
+                   wall.velocity.x, wall.velocity.y, wall.velocity.z})
+    require_finite("wall coordinate", v);
+  const double length = norm(wall.normal);
+  if (!(length > 0)) throw InputError("wall normal must not be zero");
+  Wall w = wall;
+  w.normal = wall.normal * (1.0 / length);
+  for (const Wall& other : walls_)
+    if (dot(other.normal, w.normal) < -0.999999 && !(dot(w.point - other.point, other.normal) > 0.0))
+      throw InputError(fmt::format("walls overlap: the wall through ({}, {}, {}) lies behind the opposite wall",
+                                   w.point.x, w.point.y, w.point.z));
+  for (std::size_t k = 0; k < particles_.size(); ++k)
+    if (!(dot(particles_.position[k] - w.point, w.normal) > 0.0))
+      throw InputError(fmt::format("sphere {} has its centre behind the wall through ({}, {}, {})", k, w.point.x,
+                                   w.point.y, w.point.z));
+  walls_.push_back(w);
+  wall_forces_.push_back({});
+}
+
+void DemSystem::prescribe_velocity(std::size_t particle, const Vec3& velocity) {
+  particles_.prescribed.at(particle) = 1;
+  particles_.velocity[particle] = velocity;
+  particles_.angular_velocity[particle] = {};
+}
+
+Vec3 DemSystem::branch(const PairKey& key) const {
+  Vec3 d = particles_.position[key.j] - particles_.position[key.i];
+  d.x += key.shift_x * periodicity_.length[0];
+  d.y += key.shift_y * periodicity_.length[1];
+  return d;
+}
+
+double DemSystem::stiffness_length(double radius_i, double radius_j, double distance) const {
+  return params_.stiffness_length == StiffnessLength::kRadiusSum ? radius_i + radius_j : distance;
+}
+
+double DemSystem::contact_mass(std::size_t i, std::size_t j) const {
+  const double mi = particles_.mass[i], mj = particles_.mass[j];
+  return mi * mj / (mi + mj);
+}
+
+// Cell list: cells at least one interaction range wide, so every pair within range lies in the 27
+// cells around a sphere; periodic axes wrap with an image shift (the pair key stores it relative to
+// the unwrapped positions, so it stays valid while spheres cross the boundary).
+void DemSystem::collect_pairs(double extra_range, std::vector<PairKey>& out) {
+  const Particles& p = particles_;
+  const std::size_t n = p.size();
+  const double max_radius = *std::max_element(p.radius.begin(), p.radius.end());
+  const double range = 2.0 * max_radius + extra_range;
+
+  wrapped_ = p.position;
+  image_x_.assign(n, 0);
+  image_y_.assign(n, 0);
+  for (int a = 0; a < 2; ++a) {
+    if (!periodicity_.periodic[a]) continue;
+    std::vector<std::int32_t>& image = a == 0 ? image_x_ : image_y_;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double shift = std::floor((wrapped_[k][a] - periodicity_.lower[a]) / periodicity_.length[a]);
+      image[k] = static_cast<std::int32_t>(shift);
+      wrapped_[k][a] -= shift * periodicity_.length[a];
+    }
+  }
+  std::int64_t cells[3];
+  double lower[3], width[3];
+  for (int a = 0; a < 3; ++a) {
+    if (a < 2 && periodicity_.periodic[a]) {
+      cells[a] = static_cast<std::int64_t>(std::floor(periodicity_.length[a] / range));
+      if (cells[a] < 3)
+        throw InputError(fmt::format("periodic length {} along {} is shorter than three interaction ranges ({})",
+                                     periodicity_.length[a], a == 0 ? 'x' : 'y', 3 * range));
+      lower[a] = periodicity_.lower[a];
+      width[a] = periodicity_.length[a] / static_cast<double>(cells[a]);
+    } else {
+      double lo = wrapped_[0][a], hi = lo;
+      for (const Vec3& x : wrapped_) lo = std::min(lo, x[a]), hi = std::max(hi, x[a]);
+      cells[a] = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor((hi - lo) / range)));
+      lower[a] = lo;
+      width[a] = cells[a] > 1 ? (hi - lo) / static_cast<double>(cells[a]) : std::max(range, hi - lo + range);
+    }
+  }
+  // Sparse scenes: coarsen non-periodic axes so the grid has at most ~2 cells per sphere.
+  const auto total_cells = [&] { return cells[0] * cells[1] * cells[2]; };
+  while (total_cells() > 2 * static_cast<std::int64_t>(n) + 64) {
+    int widest = -1;
+    for (int a = 0; a < 3; ++a)
+      if (!(a < 2 && periodicity_.periodic[a]) && cells[a] > 1 && (widest < 0 || cells[a] > cells[widest])) widest = a;
+    if (widest < 0) break;
+    const double extent = width[widest] * static_cast<double>(cells[widest]);
+    cells[widest] = (cells[widest] + 1) / 2;
+    width[widest] = extent / static_cast<double>(cells[widest]);
+  }
+  const auto cell_coordinate = [&](double x, int a) {
+    const auto c = static_cast<std::int64_t>(std::floor((x - lower[a]) / width[a]));
+    return std::clamp<std::int64_t>(c, 0, cells[a] - 1);
+  };
+  const std::int64_t ncells = total_cells();
+  cell_of_.resize(n);
+  cell_start_.assign(static_cast<std::size_t>(ncells) + 1, 0);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::int64_t c =
+        cell_coordinate(wrapped_[k].x, 0) +
+        cells[0] * (cell_coordinate(wrapped_[k].y, 1) + cells[1] * cell_coordinate(wrapped_[k].z, 2));
+    cell_of_[k] = static_cast<std::int32_t>(c);
+    ++cell_start_[static_cast<std::size_t>(c) + 1];
+  }
+  for (std::int64_t c = 0; c < ncells; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_particles_.resize(n);
+  fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t k = 0; k < n; ++k) cell_particles_[fill_[cell_of_[k]]++] = static_cast<std::int32_t>(k);
+
+  out.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t first = out.size();
+    const std::int64_t c = cell_of_[i];
+    const std::int64_t home[3] = {c % cells[0], (c / cells[0]) % cells[1], c / (cells[0] * cells[1])};
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int offset[3] = {dx, dy, dz};
+          std::int64_t neighbour[3];
+          int shift[2] = {0, 0};
+          bool inside = true;
+          for (int a = 0; a < 3; ++a) {
+            std::int64_t q = home[a] + offset[a];
+            if (a < 2 && periodicity_.periodic[a]) {
+              if (q < 0) q += cells[a], shift[a] = -1;
+              if (q >= cells[a]) q -= cells[a], shift[a] = 1;
+            } else if (q < 0 || q >= cells[a]) {
+              inside = false;
+            }
+            neighbour[a] = q;
+          }
+          if (!inside) continue;
+          const std::int64_t nc = neighbour[0] + cells[0] * (neighbour[1] + cells[1] * neighbour[2]);
+          for (std::int32_t s = cell_start_[nc]; s < cell_start_[nc + 1]; ++s) {
+            const std::int32_t j = cell_particles_[s];
+            if (static_cast<std::size_t>(j) <= i) continue;
+            Vec3 d = wrapped_[j] - wrapped_[i];
+            d.x += shift[0] * periodicity_.length[0];
+            d.y += shift[1] * periodicity_.length[1];
+            const double reach = p.radius[i] + p.radius[j] + extra_range;
+            const double d2 = norm2(d);
+            if (d2 >= reach * reach) continue;
+            if (d2 == 0.0) throw InputError(fmt::format("spheres {} and {} have the same centre", i, j));
+            PairKey key;
+            key.i = static_cast<std::int32_t>(i);
+            key.j = j;
+            key.shift_x = static_cast<std::int16_t>(shift[0] - image_x_[j] + image_x_[i]);
+            key.shift_y = static_cast<std::int16_t>(shift[1] - image_y_[j] + image_y_[i]);
+            out.push_back(key);
+          }
+        }
+    std::sort(out.begin() + static_cast<std::ptrdiff_t>(first), out.end());
+  }
+}
+
+void DemSystem::bond_initial_contacts() {
+  if (initialized_) throw InputError("bonds must be installed before the system is initialised");
+  std::vector<PairKey> pairs;
+  collect_pairs(params_.bond_gap, pairs);
+  bonds_.clear();
+  for (const PairKey& key : pairs) {
+    const double distance = norm(branch(key));
+    const double ri = particles_.radius[key.i], rj = particles_.radius[key.j];
+    const double gap = distance - ri - rj;
+    if (gap > params_.bond_gap) continue;
+    const double length = stiffness_length(ri, rj, distance);
+    Bond b;
+    b.pair = key;
+    b.reference_gap = gap;
+    b.normal = branch(key) * (1.0 / distance);
+    b.linear = make_linear_springs(params_.bonded_linear, std::min(ri, rj), length, contact_mass(key.i, key.j));
+    b.section = make_bond_section(params_.bond, std::min(ri, rj), length);
+    bonds_.push_back(b);
+  }
+}
+
+void DemSystem::rebuild_neighbours() {
+  collect_pairs(max_range_ + skin_, candidates_);
+  previous_contacts_.swap(contacts_);
+  contacts_.clear();
+  std::size_t b = 0, c = 0;
+  for (const PairKey& key : candidates_) {
+    while (b < bonds_.size() && bonds_[b].pair < key) ++b;
+    if (b < bonds_.size() && bonds_[b].pair == key) continue;  // bonded pairs live in bonds_
+    while (c < previous_contacts_.size() && previous_contacts_[c].pair < key) ++c;
+    if (c < previous_contacts_.size() && previous_contacts_[c].pair == key) {
+      contacts_.push_back(previous_contacts_[c]);
+    } else {
+      Contact fresh;
+      fresh.pair = key;
+      contacts_.push_back(fresh);
+    }
+  }
+  previous_wall_contacts_.swap(wall_contacts_);
+  wall_contacts_.clear();
+  std::size_t w_prev = 0;
+  for (std::size_t k = 0; k < particles_.size(); ++k)
+    for (std::size_t w = 0; w < walls_.size(); ++w) {
+      const double gap = dot(particles_.position[k] - walls_[w].point, walls_[w].normal) - particles_.radius[k];
+      if (gap >= max_range_ + skin_) continue;
+      WallContact key;
+      key.wall = static_cast<std::int32_t>(w);
+      key.particle = static_cast<std::int32_t>(k);
+      key.reference_gap = initialized_ ? max_range_ : std::min(max_range_, gap);
+      const auto before = [&](const WallContact& wc) {
+        return wc.particle < key.particle || (wc.particle == key.particle && wc.wall < key.wall);
+      };
+      while (w_prev < previous_wall_contacts_.size() && before(previous_wall_contacts_[w_prev])) ++w_prev;
+      const bool carried = w_prev < previous_wall_contacts_.size() &&
+                           previous_wall_contacts_[w_prev].wall == key.wall &&
+                           previous_wall_contacts_[w_prev].particle == key.particle;
+      wall_contacts_.push_back(carried ? previous_wall_contacts_[w_prev] : key);
+    }
+  build_interaction_index();
+  if (initialized_) smallest_stable_dt_ = std::min(smallest_stable_dt_, stable_limit());
+  reference_positions_ = particles_.position;
+  reference_wall_points_.clear();
+  for (const Wall& w : walls_) reference_wall_points_.push_back(w.point);
+  ++rebuilds_;
+}
+
+// Ranges of each sphere's own interactions (it is piece 1), and the list of loads each sphere receives as
+// piece 2 in increasing index: every force sum then runs in an order that does not depend on the thread
+// count (DESIGN.md §4 determinism).
+void DemSystem::build_interaction_index() {
+  const std::size_t n = particles_.size();
+  const std::size_t nb = bonds_.size(), nc = contacts_.size();
+  if (nb + nc > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+    throw RunError("too many interactions for 32-bit indices");
+  const auto ranges = [n](std::vector<std::int32_t>& offsets, std::size_t count, auto owner) {
+    offsets.assign(n + 1, 0);
+    for (std::size_t e = 0; e < count; ++e) ++offsets[owner(e) + 1];
+    for (std::size_t k = 0; k < n; ++k) offsets[k + 1] += offsets[k];
+  };
+  ranges(bond_offsets_, nb, [&](std::size_t e) { return bonds_[e].pair.i; });
+  ranges(contact_offsets_, nc, [&](std::size_t e) { return contacts_[e].pair.i; });
+  ranges(wall_offsets_, wall_contacts_.size(), [&](std::size_t e) { return wall_contacts_[e].particle; });
+  const auto second_of = [&](std::size_t e) { return e < nb ? bonds_[e].pair.j : contacts_[e - nb].pair.j; };
+  ranges(second_offsets_, nb + nc, second_of);
+  second_entries_.resize(nb + nc);
+  fill_.assign(second_offsets_.begin(), second_offsets_.end() - 1);
+  for (std::size_t e = 0; e < nb + nc; ++e) second_entries_[fill_[second_of(e)]++] = static_cast<std::int32_t>(e);
+  second_loads_.assign(nb + nc, PieceLoad{});
+  wall_contact_forces_.assign(wall_contacts_.size(), Vec3{});
+}
+
+void DemSystem::compute_forces(double increment_dt) {
+  Particles& p = particles_;
+  const std::size_t nb = bonds_.size();
+  const auto n_i = static_cast<std::int64_t>(p.size());
+  const double contact_gap = params_.contact_reference_gap;
+  const double alpha = params_.local_damping;
+  const BondStrength strength(params_.bond);
+  broken_this_step_.clear();
+
+#pragma omp parallel if (n_i >= kParallelThreshold)
+  {
+    // Pass 1: each sphere computes the interactions it owns as piece 1, keeps its own share and leaves
+    // piece 2's share in second_loads_.
+#pragma omp for schedule(static)
+    for (std::int64_t k = 0; k < n_i; ++k) {
+      Vec3 own_force, own_torque;
+      PairBatch batch;
+      for (std::int32_t first = bond_offsets_[k]; first < bond_offsets_[k + 1]; first += kPairBatch) {
+        const int count = std::min(kPairBatch, bond_offsets_[k + 1] - first);
+        batch.measure(*this, count, [&](int u) { return bonds_[first + u].pair; });
+        for (int t = 0; t < count; ++t) {
+          const std::int32_t b = first + t;
+          Bond& bond = bonds_[b];
+          const PairGeometry g = pair_geometry(p, bond.pair.i, bond.pair.j, batch.branch[t], batch.distance[t],
+                                               batch.inverse[t], bond.normal, increment_dt);
+          bond.normal = g.motion.normal;
+          Vec3 force, moment;
+          if (bond.state == BondState::kIntact) {
+            const BondLoad bl = parallel_bond_step(bond.section, bond.history, g.motion);
+            const BondState verdict = parallel_bond_verdict(strength, bond.section, bond.history);
+            if (verdict == BondState::kIntact) {
+              force = bl.force;
+              moment = bl.moment;
+            } else {  // the bond material goes with its force and moment (dem-model.md §1.5)
+              bond.state = verdict;
+              bond.history = BondHistory{};
+#pragma omp critical(dem_bond_breaks)
+              broken_this_step_.push_back(b);
+            }
+          }
+          const double overlap = bond.reference_gap - g.motion.gap;
+          if (overlap >= 0.0) {
+            force +=
+                linear_contact_step(params_.bonded_linear, bond.linear, overlap, bond.linear_history, g.motion).force;
+          } else {
+            bond.linear_history = LinearHistory{};
+            if (bond.state == BondState::kIntact) force += linear_dashpot_force(bond.linear, g.motion);
+          }
+          const Vec3 lever = g.lever(force);
+          own_force -= force;
+          own_torque -= g.arm_first * lever + moment;
+          second_loads_[b] = {force, moment - g.arm_second * lever};
+        }
+      }
+      for (std::int32_t first = contact_offsets_[k]; first < contact_offsets_[k + 1]; first += kPairBatch) {
+        const int count = std::min(kPairBatch, contact_offsets_[k + 1] - first);
+        batch.measure(*this, count, [&](int u) { return contacts_[first + u].pair; });
+        for (int t = 0; t < count; ++t) {
+          const std::int32_t c = first + t;
+          Contact& contact = contacts_[c];
+          const PairKey& key = contact.pair;
+          PieceLoad& second = second_loads_[nb + c];
+          const double reach = p.radius[key.i] + p.radius[key.j] + contact_gap;
+          if (batch.distance2[t] > reach * reach) {  // most list entries are near misses: skip their geometry
+            if (contact.active) contact = Contact{key, 0, {}, {}, {}};
+            second = PieceLoad{};
+            continue;
+          }
+          const PairGeometry g = pair_geometry(p, key.i, key.j, batch.branch[t], batch.distance[t], batch.inverse[t],
+                                               contact.normal, increment_dt);
+          const double overlap = contact_gap - g.motion.gap;
+          if (overlap >= 0.0) {
+            if (!contact.active) {  // a new linear contact below the reference gap (dem-model.md §1.1)
+              const double ri = p.radius[key.i], rj = p.radius[key.j];
+              contact.springs =
+                  make_linear_springs(params_.contact, std::min(ri, rj),
+                                      stiffness_length(ri, rj, ri + rj + g.motion.gap), contact_mass(key.i, key.j));
+              contact.active = 1;  // its history is zero, so the turn from the unset normal carries nothing
+            }
+            contact.normal = g.motion.normal;
+            const Vec3 f =
+                linear_contact_step(params_.contact, contact.springs, overlap, contact.history, g.motion).force;
+            const Vec3 lever = g.lever(f);
+            own_force -= f;
+            own_torque -= g.arm_first * lever;
+            second = {f, -g.arm_second * lever};
+          } else {
+            if (contact.active) contact = Contact{key, 0, {}, {}, {}};
+            second = PieceLoad{};
+          }
+        }
+      }
+      for (std::int32_t w = wall_offsets_[k]; w < wall_offsets_[k + 1]; ++w) {
+        WallContact& wc = wall_contacts_[w];
+        const PairGeometry g = wall_geometry(p, walls_[wc.wall], wc.particle, increment_dt);
+        const double overlap = wc.reference_gap - g.motion.gap;
+        Vec3 f;
+        if (overlap >= 0.0) {
+          if (!wc.active) {  // sphere-wall: L = R, reduced mass = the sphere's (DESIGN.md §4)
+            const double r = p.radius[wc.particle];
+            wc.springs = make_linear_springs(params_.contact, r, r, p.mass[wc.particle]);
+            wc.active = 1;
+          }
+          f = linear_contact_step(params_.contact, wc.springs, overlap, wc.history, g.motion).force;
+          own_force += f;
+          own_torque -= g.arm_second * g.lever(f);
+        } else if (wc.active) {
+          wc = WallContact{wc.wall, wc.particle, 0, wc.reference_gap, {}, {}};
+        }
+        wall_contact_forces_[w] = f;
+      }
+      p.force[k] = own_force;
+      p.torque[k] = own_torque;
+    }
+    // Pass 2: each sphere adds what it receives as piece 2, in increasing interaction index.
+#pragma omp for schedule(static)
+    for (std::int64_t k = 0; k < n_i; ++k) {
+      Vec3 f = p.force[k], t = p.torque[k];
+      for (std::int32_t e = second_offsets_[k]; e < second_offsets_[k + 1]; ++e) {
+        const PieceLoad& load = second_loads_[second_entries_[e]];
+        f += load.force;
+        t += load.torque;
+      }
+      if (alpha > 0.0 && !p.prescribed[k]) {
+        apply_local_damping(alpha, p.velocity[k], f);
+        apply_local_damping(alpha, p.angular_velocity[k], t);
+      }
+      p.force[k] = f;
+      p.torque[k] = t;
+    }
+  }
+
+  for (Vec3& f : wall_forces_) f = {};
+  for (std::size_t w = 0; w < wall_contacts_.size(); ++w)
+    wall_forces_[wall_contacts_[w].wall] -= wall_contact_forces_[w];
+
+  if (!broken_this_step_.empty()) {
+    std::sort(broken_this_step_.begin(), broken_this_step_.end());
+    for (std::int32_t b : broken_this_step_) {
+      const Bond& bond = bonds_[b];
+      const Vec3 d = branch(bond.pair);
+      const double distance = norm(d);
+      const double gap = distance - p.radius[bond.pair.i] - p.radius[bond.pair.j];
+      const Vec3 location = p.position[bond.pair.i] + ((p.radius[bond.pair.i] + 0.5 * gap) / distance) * d;
+      breaks_.push_back({step_, time_, b, bond.state, location});
+    }
+  }
+}
+
+// Stable step of the central-difference scheme per body and degree of freedom (dem-model.md §1.7):
+// f * sqrt(M / K), with K the summed stiffness acting on the body (translation: N/m, rotation: N m/rad
+// including tangential springs x lever arm^2), and f = sqrt(1 + zeta^2) - zeta the viscous correction for
+// that degree of freedom's own damping ratio zeta = C / (2 sqrt(M K)), C the summed dashpots. Using the
+// per-body ratio rather than the contact's beta matters for rotation: the tangential dashpots act on
+// I = 0.4 m R^2 through R^2 and make rotation far more damped (and the explicit step shorter) than
+// translation. K includes at least one wall contact per sphere, so an isolated sphere is covered too.
+double DemSystem::stable_limit() const {
+  const Particles& p = particles_;
+  const std::size_t n = p.size();
+  using Dof = DofLoad;
+  std::vector<Dof>& translation = translation_load_;
+  std::vector<Dof>& rotation = rotation_load_;
+  translation.assign(n, Dof{});
+  rotation.assign(n, Dof{});
+  const auto add = [&](std::size_t k, const LinearSprings& s, double bond_kt, double bond_kr) {
+    const double arm2 = p.radius[k] * p.radius[k];
+    translation[k].stiffness += std::max(s.kn, s.ks) + bond_kt;
+    translation[k].damping += std::max(s.cn, s.cs);
+    rotation[k].stiffness += (s.ks + bond_kt) * arm2 + bond_kr;
+    rotation[k].damping += s.cs * arm2;
+  };
+  for (const Bond& b : bonds_) {
+    const bool intact = b.state == BondState::kIntact;
+    const double kt = intact ? std::max(b.section.normal_stiffness(), b.section.shear_stiffness()) : 0.0;
+    const double kr = intact ? std::max(b.section.bending_stiffness(), b.section.twist_stiffness()) : 0.0;
+    add(b.pair.i, b.linear, kt, kr);
+    add(b.pair.j, b.linear, kt, kr);
+  }
+  for (const Contact& c : contacts_)
+    if (c.active) add(c.pair.i, c.springs, 0, 0), add(c.pair.j, c.springs, 0, 0);
+  for (const WallContact& c : wall_contacts_)
+    if (c.active) add(c.particle, c.springs, 0, 0);
+  const auto limit_of = [](double inertia, const Dof& dof) {
+    const double zeta = dof.damping / (2.0 * std::sqrt(inertia * dof.stiffness));
+    return (std::sqrt(1.0 + zeta * zeta) - zeta) * std::sqrt(inertia / dof.stiffness);
+  };
+  double limit = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < n; ++k) {
+    if (p.prescribed[k]) continue;
+    const LinearSprings wall = make_linear_springs(params_.contact, p.radius[k], p.radius[k], p.mass[k]);
+    const double arm2 = p.radius[k] * p.radius[k];
+    const Dof t = translation[k].stiffness > std::max(wall.kn, wall.ks)
+                      ? translation[k]
+                      : Dof{std::max(wall.kn, wall.ks), std::max(wall.cn, wall.cs)};
+    const Dof r = rotation[k].stiffness > wall.ks * arm2 ? rotation[k] : Dof{wall.ks * arm2, wall.cs * arm2};
+    limit = std::min({limit, limit_of(p.mass[k], t), limit_of(p.inertia[k], r)});
+  }
+  return limit;
+}
+
+void DemSystem::initialize() {
+  rebuild_neighbours();
+  compute_forces(0.0);
+  stable_dt_ = smallest_stable_dt_ = stable_limit();
+  if (!std::isfinite(stable_dt_) && params_.time_step == 0.0)
+    throw InputError("every sphere moves prescribed: give time_step, there is no stable limit to derive it from");
+  if (params_.time_step > 0.0) {
+    if (params_.time_step > stable_dt_)
+      throw InputError(
+          fmt::format("time_step {:.6g} exceeds the stable limit {:.6g} (stiffest contact, lightest sphere, "
+                      "damping correction)",
+                      params_.time_step, stable_dt_));
+    dt_ = params_.time_step;
+  } else {
+    dt_ = params_.time_step_safety * stable_dt_;
+  }
+  initialized_ = true;
+}
+
+void DemSystem::step() {
+  if (!initialized_) throw InputError("DemSystem::step called before initialize");
+  Particles& p = particles_;
+  const double dt = dt_, half = 0.5 * dt_;
+  const auto n_i = static_cast<std::int64_t>(p.size());
+  double max_shift2 = 0.0, max_move2 = 0.0;
+  int non_finite = 0;
+#pragma omp parallel for schedule(static) reduction(max                      \
+                                                    : max_shift2, max_move2) \
+    reduction(|                                                              \
+              : non_finite) if (n_i >= kParallelThreshold)
+  for (std::int64_t k = 0; k < n_i; ++k) {
+    if (!p.prescribed[k]) {
+      p.velocity[k] += (half * p.inv_mass[k]) * p.force[k];
+      p.angular_velocity[k] += (half * p.inv_inertia[k]) * p.torque[k];
+      p.rotation[k] += dt * p.angular_velocity[k];
+    }
+    const Vec3 move = dt * p.velocity[k];
+    p.position[k] += move;
+    const double move2 = norm2(move);
+    const double shift2 = norm2(p.position[k] - reference_positions_[k]);
+    non_finite |= !std::isfinite(move2 + shift2);
+    max_move2 = std::max(max_move2, move2);
+    max_shift2 = std::max(max_shift2, shift2);
+  }
+  if (non_finite) throw RunError(fmt::format("blow-up at step {}: a sphere reached a non-finite state", step_ + 1));
+  const double blowup_move = 0.5 * min_radius_;
+  if (max_move2 > blowup_move * blowup_move)
+    throw RunError(
+        fmt::format("blow-up at step {} (t = {:.6g}): a sphere moved {:.3g} in one step, more than half the "
+                    "smallest radius; check the parameters or reduce time_step",
+                    step_ + 1, time_, std::sqrt(max_move2)));
+  double max_wall_shift = 0.0;
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    walls_[w].point += dt * walls_[w].velocity;
+    max_wall_shift = std::max(max_wall_shift, norm(walls_[w].point - reference_wall_points_[w]));
+  }
+  time_ += dt;
+  ++step_;
+  // Pairs approach by at most twice the largest displacement, sphere and wall by their sum: within the
+  // skin every pair that can touch before the next rebuild is already in the lists.
+  const double max_shift = std::sqrt(max_shift2);
+  if (2.0 * max_shift > skin_ || max_shift + max_wall_shift > skin_) rebuild_neighbours();
+  compute_forces(dt);
+#pragma omp parallel for schedule(static) reduction(| : non_finite) if (n_i >= kParallelThreshold)
+  for (std::int64_t k = 0; k < n_i; ++k) {
+    if (p.prescribed[k]) continue;
+    p.velocity[k] += (half * p.inv_mass[k]) * p.force[k];
+    p.angular_velocity[k] += (half * p.inv_inertia[k]) * p.torque[k];
+    non_finite |= !std::isfinite(norm2(p.velocity[k]) + norm2(p.angular_velocity[k]));
+  }
+  if (non_finite) throw RunError(fmt::format("blow-up at step {}: non-finite velocity", step_));
+}
+
+double DemSystem::kinetic_energy() const {
+  const Particles& p = particles_;
+  double e = 0;
+  for (std::size_t k = 0; k < p.size(); ++k)
+    if (!p.prescribed[k]) e += 0.5 * (p.mass[k] * norm2(p.velocity[k]) + p.inertia[k] * norm2(p.angular_velocity[k]));
+  return e;
+}
+
+double DemSystem::elastic_energy() const {
+  const Particles& p = particles_;
+  double e = 0;
+  for (const Bond& b : bonds_) {
+    const double gap = norm(branch(b.pair)) - p.radius[b.pair.i] - p.radius[b.pair.j];
+    const double overlap = std::max(0.0, b.reference_gap - gap);
+    e += linear_contact_energy(b.linear, b.linear.kn * overlap, b.linear_history);
+    if (b.state == BondState::kIntact) e += parallel_bond_energy(b.section, b.history);
+  }
+  for (const Contact& c : contacts_) {
+    if (!c.active) continue;
+    const double gap = norm(branch(c.pair)) - p.radius[c.pair.i] - p.radius[c.pair.j];
+    e += linear_contact_energy(c.springs, c.springs.kn * std::max(0.0, params_.contact_reference_gap - gap), c.history);
+  }
+  for (const WallContact& c : wall_contacts_) {
+    if (!c.active) continue;
+    const Wall& w = walls_[c.wall];
+    const double gap = dot(p.position[c.particle] - w.point, w.normal) - p.radius[c.particle];
+    e += linear_contact_energy(c.springs, c.springs.kn * std::max(0.0, c.reference_gap - gap), c.history);
+  }
+  return e;
+}
+
+InteractionCounts DemSystem::counts() const {
+  InteractionCounts c;
+  const Particles& p = particles_;
+  for (const Bond& b : bonds_) {
+    if (b.state == BondState::kIntact) {
+      ++c.bonds_intact;
+    } else {
+      ++c.bonds_broken;
+      const double gap = norm(branch(b.pair)) - p.radius[b.pair.i] - p.radius[b.pair.j];
+      if (gap <= b.reference_gap) ++c.contacts;
+    }
+  }
+  for (const Contact& k : contacts_) c.contacts += k.active;
+  for (const WallContact& k : wall_contacts_) c.wall_contacts += k.active;
+  return c;
+}
+
+void DemSystem::save_checkpoint(std::ostream& out) const {
+  out.write(kCheckpointMagic, sizeof kCheckpointMagic);
+  write_value(out, static_cast<std::uint64_t>(particles_.size()));
+  for (const double v : {dt_, stable_dt_, smallest_stable_dt_, time_, skin_}) write_value(out, v);
+  write_value(out, step_);
+  const Particles& p = particles_;
+  for (const auto* v :
+       {&p.position, &p.initial_position, &p.velocity, &p.angular_velocity, &p.rotation, &p.force, &p.torque})
+    write_vector(out, *v);
+  write_vector(out, p.prescribed);
+  write_vector(out, walls_);
+  write_vector(out, wall_forces_);
+  write_vector(out, bonds_);
+  write_vector(out, contacts_);
+  write_vector(out, wall_contacts_);
+  write_vector(out, breaks_);
+  if (!out) throw InputError("cannot write the checkpoint");
+}
+
+void DemSystem::load_checkpoint(std::istream& in) {
+  char magic[sizeof kCheckpointMagic];
+  in.read(magic, sizeof magic);
+  if (!in || !std::equal(magic, magic + sizeof magic, kCheckpointMagic))
+    throw InputError("not a demfem DEM checkpoint");
+  std::uint64_t n = 0;
+  read_value(in, n);
+  if (n != particles_.size())
+    throw InputError(fmt::format("checkpoint holds {} spheres, the model {}", n, particles_.size()));
+  for (double* v : {&dt_, &stable_dt_, &smallest_stable_dt_, &time_, &skin_}) read_value(in, *v);
+  read_value(in, step_);
+  const std::size_t walls = walls_.size(), bonds = bonds_.size();
+  Particles& p = particles_;
+  for (auto* v : {&p.position, &p.initial_position, &p.velocity, &p.angular_velocity, &p.rotation, &p.force, &p.torque})
+    read_vector(in, *v);
+  read_vector(in, p.prescribed);
+  read_vector(in, walls_);
+  read_vector(in, wall_forces_);
+  read_vector(in, bonds_);
+  read_vector(in, contacts_);
+  read_vector(in, wall_contacts_);
+  read_vector(in, breaks_);
+  for (const auto* v : {&p.position, &p.velocity, &p.force})
+    if (v->size() != n) throw InputError("checkpoint is corrupt (array sizes differ)");
+  if (walls_.size() != walls || bonds_.size() != bonds)
+    throw InputError(fmt::format("checkpoint holds {} walls and {} bonds, this set-up {} and {}", walls_.size(),
+                                 bonds_.size(), walls, bonds));
+  // Lists are rebuilt from the restored state; contacts carry their history over by key, and a
+  // rebuild at a different step changes no force (inactive list entries carry exactly zero load).
+  const double smallest = smallest_stable_dt_;
+  initialized_ = true;  // wall contacts new to the rebuild get the running reference gap, as in the run
+  rebuild_neighbours();
+  smallest_stable_dt_ = smallest;
+  initialized_ = true;
+}
+
+}  // namespace demfem::dem
