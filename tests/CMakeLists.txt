@@ -9,6 +9,7 @@ function(demfem_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR})
   target_compile_definitions(${name} PRIVATE DEMFEM_ROCKS_DIR="${DEMFEM_ROCKS_DIR}" DEMFEM_CASES_DIR="${DEMFEM_CASES_DIR}"
                                              DEMFEM_BINARY="$<TARGET_FILE:demfem>")
   demfem_warnings(${name})

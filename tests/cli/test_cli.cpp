@@ -1,7 +1,5 @@
 // The demfem program as a user meets it: exit status 0/2, a one-line error naming the problem,
 // and no output file that looks like success when the input is bad.
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -10,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "support/run_command.hpp"
+
 #include "demfem/common/run_info.hpp"
 #include "demfem/common/sphere_csv.hpp"
 
@@ -17,21 +17,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string output;  // stdout and stderr
-};
+using Result = demfem::testing::CommandResult;
 
-Result run(const std::string& args) {
-  const std::string command = std::string(DEMFEM_BINARY) + " " + args + " 2>&1";
-  Result result;
-  FILE* pipe = popen(command.c_str(), "r");
-  char buffer[4096];
-  while (std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) result.output.append(buffer, n);
-  const int raw = pclose(pipe);
-  result.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  return result;
-}
+Result run(const std::string& args) { return demfem::testing::run_command(std::string(DEMFEM_BINARY) + " " + args); }
 
 fs::path scratch() {
   const fs::path dir = fs::temp_directory_path() / "demfem_test_cli";

@@ -1,7 +1,5 @@
 // validate as a user and as CI meet it: the quick cases stay inside their tolerances, the
 // outputs agree with each other, the FEM reacts to the case, bad case files exit with 2.
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,27 +10,17 @@
 
 #include <gtest/gtest.h>
 
+#include "support/run_command.hpp"
+
 #include "demfem/common/run_info.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string output;
-};
+using Result = demfem::testing::CommandResult;
 
-Result run(const std::string& args) {
-  const std::string command = std::string(VALIDATE_BINARY) + " " + args + " 2>&1";
-  Result result;
-  FILE* pipe = popen(command.c_str(), "r");
-  char buffer[4096];
-  while (std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) result.output.append(buffer, n);
-  const int raw = pclose(pipe);
-  result.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  return result;
-}
+Result run(const std::string& args) { return demfem::testing::run_command(std::string(VALIDATE_BINARY) + " " + args); }
 
 fs::path scratch(const std::string& name) {
   const fs::path dir = fs::temp_directory_path() / "demfem_test_validate" / name;

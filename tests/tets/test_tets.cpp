@@ -1,0 +1,222 @@
+// TetMesh cleanup, boundary ids, .msh round trip, and the CGAL image mesher (issue 4 "Mesh").
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <algorithm>
+#include <filesystem>
+
+#include "demfem/common/error.hpp"
+#include "demfem/meshing/image.hpp"
+#include "demfem/meshing/image_mesher.hpp"
+#include "demfem/meshing/tet_mesh.hpp"
+
+namespace demfem::meshing {
+namespace {
+
+// The unit cube [x0,x0+1]x[0,1]x[z0,z0+1] as the 6 Kuhn tets around its main diagonal; corners
+// that already exist in the mesh are reused, so cubes added side by side share faces.
+void add_cube(TetMesh& mesh, double x0, double z0) {
+  const auto v = [&mesh, x0, z0](int i, int j, int k) {
+    const std::array<double, 3> p{x0 + i, static_cast<double>(j), z0 + k};
+    const auto it = std::find(mesh.vertices.begin(), mesh.vertices.end(), p);
+    if (it != mesh.vertices.end()) return static_cast<std::size_t>(it - mesh.vertices.begin());
+    mesh.vertices.push_back(p);
+    return mesh.vertices.size() - 1;
+  };
+  const std::size_t a = v(0, 0, 0), g = v(1, 1, 1);
+  mesh.tets.push_back({a, v(1, 0, 0), v(1, 1, 0), g});
+  mesh.tets.push_back({a, v(1, 1, 0), v(0, 1, 0), g});
+  mesh.tets.push_back({a, v(0, 1, 0), v(0, 1, 1), g});
+  mesh.tets.push_back({a, v(0, 1, 1), v(0, 0, 1), g});
+  mesh.tets.push_back({a, v(0, 0, 1), v(1, 0, 1), g});
+  mesh.tets.push_back({a, v(1, 0, 1), v(1, 0, 0), g});
+}
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("demfem_test_tets_" + name)).string();
+}
+
+TEST(TetMesh, FinalizeFixesOrientationAndClassifiesTheSixFaces) {
+  TetMesh mesh;
+  add_cube(mesh, 0, 0);
+  // Invert two of the six tets: finalize must repair them (deal.II would not, fem-meshing.md §2).
+  std::swap(mesh.tets[1][0], mesh.tets[1][1]);
+  std::swap(mesh.tets[4][2], mesh.tets[4][3]);
+  const MeshCleanup cleanup = finalize_mesh(mesh);
+  EXPECT_EQ(cleanup.flipped_tets, 2u);
+  for (std::size_t t = 0; t < mesh.tets.size(); ++t) EXPECT_GT(signed_volume(mesh, t), 0);
+  ASSERT_EQ(mesh.boundary.size(), 12u);
+  std::array<int, 7> per_id{};
+  for (const auto& tri : mesh.boundary) ++per_id[static_cast<std::size_t>(tri.id)];
+  for (int id = 0; id < 6; ++id) EXPECT_EQ(per_id[static_cast<std::size_t>(id)], 2) << boundary_name(id);
+  EXPECT_EQ(per_id[kBoundaryPore], 0);
+  const MeshQuality q = mesh_quality(mesh);
+  EXPECT_NEAR(q.volume, 1.0, 1e-14);
+  EXPECT_NEAR(q.top_area, 1.0, 1e-14);
+  EXPECT_NEAR(q.bottom_area, 1.0, 1e-14);
+  // Kuhn tets have dihedral angles of 45, 60 and 90 degrees.
+  EXPECT_NEAR(q.min_dihedral_deg, 45.0, 1e-9);
+  EXPECT_NEAR(q.max_dihedral_deg, 90.0, 1e-9);
+}
+
+TEST(TetMesh, OutwardBoundaryTriangles) {
+  TetMesh mesh;
+  add_cube(mesh, 0, 0);
+  finalize_mesh(mesh);
+  for (const auto& tri : mesh.boundary) {
+    const auto& a = mesh.vertices[tri.vertices[0]];
+    const auto& b = mesh.vertices[tri.vertices[1]];
+    const auto& c = mesh.vertices[tri.vertices[2]];
+    const std::array<double, 3> u{b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v{c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    const std::array<double, 3> n{u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    const std::array<double, 3> centre{(a[0] + b[0] + c[0]) / 3 - 0.5, (a[1] + b[1] + c[1]) / 3 - 0.5, (a[2] + b[2] + c[2]) / 3 - 0.5};
+    EXPECT_GT(n[0] * centre[0] + n[1] * centre[1] + n[2] * centre[2], 0);
+  }
+}
+
+TEST(TetMesh, ComponentFilterKeepsOnlyWhatSpansTheLoadedPlanes) {
+  TetMesh mesh;
+  add_cube(mesh, 0, 0);
+  add_cube(mesh, 0, 1);  // stacked: spans z = 0..2 with the first cube
+  add_cube(mesh, 3, 0);  // touches the bottom only
+  add_cube(mesh, 5, 0.5);  // floating
+  const MeshCleanup cleanup = finalize_mesh(mesh);
+  EXPECT_EQ(cleanup.components, 3u);
+  EXPECT_EQ(cleanup.removed_components, 2u);
+  EXPECT_EQ(cleanup.removed_tets, 12u);
+  EXPECT_NEAR(cleanup.removed_volume, 2.0, 1e-12);
+  EXPECT_EQ(mesh.tets.size(), 12u);
+  EXPECT_EQ(mesh.vertices.size(), 12u);  // unused vertices dropped
+  EXPECT_EQ(mesh.box.hi[0], 6.0);        // the box is the input's bounding box
+  std::size_t count = 0;
+  face_connected_components(mesh, count);
+  EXPECT_EQ(count, 1u);
+}
+
+TEST(TetMesh, SharingOnlyAnEdgeDoesNotConnect) {
+  TetMesh mesh;
+  add_cube(mesh, 0, 0);
+  add_cube(mesh, 1, 1);  // shares only the edge x = 1, z = 1 with the first cube
+  std::size_t count = 0;
+  face_connected_components(mesh, count);
+  EXPECT_EQ(count, 2u);
+  EXPECT_THROW(finalize_mesh(mesh), InputError);  // neither piece alone spans z = 0..2
+}
+
+TEST(TetMesh, DegenerateTetIsAnInputError) {
+  TetMesh mesh;
+  add_cube(mesh, 0, 0);
+  mesh.vertices.push_back({0.5, 0.5, 0.0});
+  mesh.tets.push_back({0, 1, 2, mesh.vertices.size() - 1});  // four coplanar points
+  EXPECT_THROW(finalize_mesh(mesh), InputError);
+}
+
+TEST(TetMesh, MshRoundTrip) {
+  TetMesh mesh;
+  add_cube(mesh, 0, 0);
+  add_cube(mesh, 0, 1);
+  finalize_mesh(mesh);
+  for (double version : {4.1, 2.2}) {
+    const std::string path = temp_path(version == 4.1 ? "round41.msh" : "round22.msh");
+    write_msh(path, mesh, version);
+    const TetMesh back = read_msh(path, FinalizeOptions{});
+    EXPECT_EQ(back.vertices, mesh.vertices);
+    EXPECT_EQ(back.tets, mesh.tets);
+    EXPECT_EQ(back.boundary.size(), mesh.boundary.size());
+    std::remove(path.c_str());
+  }
+  EXPECT_THROW(read_msh(temp_path("missing.msh"), FinalizeOptions{}), InputError);
+}
+
+// --- CGAL image mesher ---------------------------------------------------------------------
+
+VoxelImage ball_pore_image(int n, double radius) {
+  VoxelImage image = make_image({n, n, n});
+  const double c = n / 2.0;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double d2 = std::pow(i + 0.5 - c, 2) + std::pow(j + 0.5 - c, 2) + std::pow(k + 0.5 - c, 2);
+        image.data[image.index(i, j, k)] = d2 > radius * radius;
+      }
+  return image;
+}
+
+VoxelImage cylinder_image(int n, double radius) {
+  VoxelImage image = make_image({n, n, n});
+  const double c = n / 2.0;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i)
+        image.data[image.index(i, j, k)] = std::pow(i + 0.5 - c, 2) + std::pow(j + 0.5 - c, 2) <= radius * radius;
+  return image;
+}
+
+ImageMeshOptions coarse_options() {
+  ImageMeshOptions o;
+  o.facet_size = 2.0;
+  o.facet_distance = 0.35;
+  o.cell_size = 2.6;
+  return o;
+}
+
+TEST(ImageMesher, SolidImageGivesTheExactBox) {
+  VoxelImage image = make_image({10, 8, 12});
+  std::fill(image.data.begin(), image.data.end(), 1);
+  ImageMeshReport report;
+  const TetMesh mesh = mesh_image(image, coarse_options(), &report);
+  EXPECT_EQ(mesh.box.hi, (std::array<double, 3>{10, 8, 12}));
+  EXPECT_NEAR(report.quality.volume, 960.0, 1e-6);
+  EXPECT_NEAR(report.quality.top_area, 80.0, 1e-6);
+  EXPECT_NEAR(report.quality.bottom_area, 80.0, 1e-6);
+  EXPECT_GE(report.quality.min_dihedral_deg, 4.99);
+  for (const auto& tri : mesh.boundary) EXPECT_NE(tri.id, kBoundaryPore);
+}
+
+TEST(ImageMesher, BallPoreVolumePlanarFacesAndDeterminism) {
+  const VoxelImage image = ball_pore_image(20, 6.0);
+  ImageMeshReport report;
+  const TetMesh mesh = mesh_image(image, coarse_options(), &report);
+  // Stated fraction: the mesh volume is within 1 % of the voxel volume.
+  EXPECT_NEAR(report.volume_ratio, 1.0, 0.01) << report.quality.volume << " vs " << report.voxel_volume;
+  EXPECT_NEAR(report.quality.top_area, 400.0, 1e-6);
+  std::size_t pore_triangles = 0;
+  for (const auto& tri : mesh.boundary) {
+    if (tri.id == kBoundaryPore) ++pore_triangles;
+    if (tri.id == kBoundaryBottom || tri.id == kBoundaryTop) {
+      for (std::size_t v : tri.vertices) EXPECT_EQ(mesh.vertices[v][2], tri.id == kBoundaryTop ? 20.0 : 0.0);
+    }
+  }
+  EXPECT_GT(pore_triangles, 50u);
+  EXPECT_GT(report.protected_polylines, 0u);
+  const TetMesh again = mesh_image(image, coarse_options());
+  EXPECT_EQ(again.vertices, mesh.vertices);
+  EXPECT_EQ(again.tets, mesh.tets);
+}
+
+// A column that does not touch the lateral faces: its contact area on the loaded planes must be
+// (almost) the voxel area, which needs the protected face contours (fem-meshing.md §1 note 5).
+TEST(ImageMesher, ProtectedContoursKeepTheContactArea) {
+  const VoxelImage image = cylinder_image(16, 5.0);
+  std::size_t layer_voxels = 0;
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 16; ++i) layer_voxels += image.solid(i, j, 15);
+  ImageMeshReport report;
+  mesh_image(image, coarse_options(), &report);
+  EXPECT_NEAR(report.quality.top_area / static_cast<double>(layer_voxels), 1.0, 0.03);
+  EXPECT_NEAR(report.quality.bottom_area / static_cast<double>(layer_voxels), 1.0, 0.03);
+  EXPECT_NEAR(report.volume_ratio, 1.0, 0.02);
+}
+
+TEST(ImageMesher, RejectsBadInput) {
+  EXPECT_THROW(mesh_image(make_image({4, 4, 4}), coarse_options()), InputError);
+  VoxelImage image = make_image({4, 4, 4});
+  std::fill(image.data.begin(), image.data.end(), 1);
+  ImageMeshOptions bad = coarse_options();
+  bad.facet_size = -1;
+  EXPECT_THROW(mesh_image(image, bad), InputError);
+}
+
+}  // namespace
+}  // namespace demfem::meshing
