@@ -1,6 +1,5 @@
 // `demfem mesh` and `demfem fem` end to end through the real binary (issue 4 commands).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -11,20 +10,19 @@
 
 #include "demfem/common/run_info.hpp"
 #include "demfem/meshing/image.hpp"
+#include "support/run_command.hpp"
 
 namespace demfem::meshing {
 namespace {
 
-int run(const std::string& args) {
-  const std::string command = std::string(DEMFEM_BINARY) + " " + args + " > /dev/null 2>&1";
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+int run(const std::string& args) { return demfem::testing::run_command(std::string(DEMFEM_BINARY) + " " + args).status; }
 
 class Commands : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() / "demfem_test_commands";
+    // One folder per test: ctest runs the tests of this fixture in parallel processes.
+    dir_ = std::filesystem::temp_directory_path() /
+           (std::string("demfem_test_commands_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     // A 12^3 sample with a spherical pore, and a floating solid voxel that cleaning removes.

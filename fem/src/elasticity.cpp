@@ -1,0 +1,614 @@
+// Linear elasticity on the tetrahedral mesh: assembly, plate boundary conditions, PETSc CG + GAMG
+// with the rigid-body near-null-space, reaction force, control-point displacements
+// (fem-meshing.md §3, §4, §7, §8b).
+#include <deal.II/base/function.h>
+#include <deal.II/base/mpi.h>
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_simplex_p.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/lac/affine_constraints.h>
+#include <deal.II/lac/dynamic_sparsity_pattern.h>
+#include <deal.II/lac/petsc_sparse_matrix.h>
+#include <deal.II/lac/sparsity_tools.h>
+#include <deal.II/numerics/vector_tools_boundary.h>
+
+#include <petscksp.h>
+#include <sys/resource.h>
+#include <petscversion.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
+#include "system.hpp"
+
+namespace demfem::fem {
+namespace {
+
+using namespace dealii;
+using meshing::TetMesh;
+
+// CPU seconds of this process (rank 0's figure is what fem-meshing.md tabulates on the loaded
+// machine, where wall time was 1-2.5x the CPU time).
+double cpu_seconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+}
+
+void petsc_check(PetscErrorCode code, const char* what) {
+  if (code != 0) throw RunError(fmt::format("PETSc error {} in {}", static_cast<int>(code), what));
+}
+
+// Which loaded planes each face-connected component touches; the rule that decides whether the
+// system is singular before PETSc is asked (issue 4: "an uncleaned one is reported as a singular
+// system, not solved into nonsense").
+struct ComponentSupport {
+  std::vector<std::size_t> of_tet;
+  std::size_t count = 0;
+  std::vector<char> bottom, top;
+  std::vector<std::size_t> tets;
+};
+
+ComponentSupport component_support(const TetMesh& mesh) {
+  ComponentSupport s;
+  s.of_tet = meshing::face_connected_components(mesh, s.count);
+  s.bottom.assign(s.count, 0);
+  s.top.assign(s.count, 0);
+  s.tets.assign(s.count, 0);
+  std::vector<int> plane_of_vertex(mesh.vertices.size(), -1);
+  for (const auto& tri : mesh.boundary)
+    if (tri.id == meshing::kBoundaryBottom || tri.id == meshing::kBoundaryTop)
+      for (std::size_t v : tri.vertices) plane_of_vertex[v] = tri.id;
+  // A tet touches a loaded plane when three of its vertices are vertices of triangles classified
+  // on that plane (three such vertices of one tet span a face lying in the plane).
+  for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+    int on_bottom = 0, on_top = 0;
+    for (std::size_t v : mesh.tets[t]) {
+      on_bottom += plane_of_vertex[v] == meshing::kBoundaryBottom;
+      on_top += plane_of_vertex[v] == meshing::kBoundaryTop;
+    }
+    const std::size_t c = s.of_tet[t];
+    ++s.tets[c];
+    if (on_bottom >= 3) s.bottom[c] = 1;
+    if (on_top >= 3) s.top[c] = 1;
+  }
+  return s;
+}
+
+// Pins for roller-roller, per component, on the loaded plane it touches (bottom preferred): A
+// nearest the centroid of that plane's vertices gets u_x = u_y = 0; B gets u_y = 0 and is chosen
+// far from A in x (removes the rotation about z) and as close to A's y as possible, so the exact
+// solution of a solid box needs no rigid rotation (u_x = nu*eps*(x - x_A), u_y = nu*eps*(y - y_A)).
+struct Pin {
+  std::size_t vertex;
+  bool fix_x;
+};
+
+std::vector<Pin> choose_pins(const TetMesh& mesh, const ComponentSupport& s) {
+  std::vector<Pin> pins;
+  for (std::size_t c = 0; c < s.count; ++c) {
+    const int plane = s.bottom[c] ? meshing::kBoundaryBottom : meshing::kBoundaryTop;
+    // Candidates: vertices on that plane that belong to a tet of component c.
+    std::set<std::size_t> candidates;
+    for (const auto& tri : mesh.boundary)
+      if (tri.id == plane)
+        for (std::size_t v : tri.vertices) candidates.insert(v);
+    std::vector<char> in_component(mesh.vertices.size(), 0);
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t)
+      if (s.of_tet[t] == c)
+        for (std::size_t v : mesh.tets[t]) in_component[v] = 1;
+    std::vector<std::size_t> plane_vertices;
+    for (std::size_t v : candidates)
+      if (in_component[v]) plane_vertices.push_back(v);
+    if (plane_vertices.size() < 2) throw RunError(fmt::format("component {} has fewer than two vertices on its loaded plane", c));
+    double cx = 0, cy = 0, x_min = std::numeric_limits<double>::infinity(), x_max = -x_min;
+    for (std::size_t v : plane_vertices) {
+      cx += mesh.vertices[v][0];
+      cy += mesh.vertices[v][1];
+      x_min = std::min(x_min, mesh.vertices[v][0]);
+      x_max = std::max(x_max, mesh.vertices[v][0]);
+    }
+    cx /= static_cast<double>(plane_vertices.size());
+    cy /= static_cast<double>(plane_vertices.size());
+    const auto dist2 = [&](std::size_t v, double x, double y) {
+      return std::pow(mesh.vertices[v][0] - x, 2) + std::pow(mesh.vertices[v][1] - y, 2);
+    };
+    const std::size_t a = *std::min_element(plane_vertices.begin(), plane_vertices.end(), [&](std::size_t p, std::size_t q) {
+      return dist2(p, cx, cy) < dist2(q, cx, cy) || (dist2(p, cx, cy) == dist2(q, cx, cy) && p < q);
+    });
+    const auto& pa = mesh.vertices[a];
+    const double far_enough = 0.25 * (x_max - x_min);
+    std::size_t b = a;
+    for (std::size_t v : plane_vertices) {
+      const double dx = std::abs(mesh.vertices[v][0] - pa[0]);
+      if (v == a || dx < far_enough || dx == 0) continue;
+      if (b == a) {
+        b = v;
+        continue;
+      }
+      const double dy = std::abs(mesh.vertices[v][1] - pa[1]), dy_b = std::abs(mesh.vertices[b][1] - pa[1]);
+      const double dx_b = std::abs(mesh.vertices[b][0] - pa[0]);
+      if (dy < dy_b || (dy == dy_b && dx > dx_b)) b = v;
+    }
+    if (b == a) throw RunError(fmt::format("component {} is too thin in x to pin its rotation about z", c));
+    pins.push_back({a, true});
+    pins.push_back({b, false});
+  }
+  return pins;
+}
+
+// The element stiffness matrix of isotropic linear elasticity,
+// K_ij = int lambda div(phi_i) div(phi_j) + 2 mu eps(phi_i) : eps(phi_j). Every shape function of
+// FESystem(FE_SimplexP, 3) has one nonzero component c(i), so with g_i = grad of that component
+// K_ij = int lambda g_i[c_i] g_j[c_j] + mu (g_i[c_j] g_j[c_i] + (c_i == c_j) g_i . g_j)
+// (deal.II step-8), which is several times cheaper than contracting symmetric tensors.
+void cell_stiffness(FEValues<3>& fe_values, const internal::Lame& lame, FullMatrix<double>& K) {
+  const FiniteElement<3>& fe = fe_values.get_fe();
+  const unsigned n = fe_values.dofs_per_cell;
+  thread_local std::vector<unsigned> component;
+  thread_local std::vector<Tensor<1, 3>> grad;
+  component.resize(n);
+  grad.resize(n);
+  for (unsigned i = 0; i < n; ++i) component[i] = fe.system_to_component_index(i).first;
+  K = 0;
+  for (const unsigned q : fe_values.quadrature_point_indices()) {
+    for (unsigned i = 0; i < n; ++i) grad[i] = fe_values.shape_grad(i, q);
+    const double JxW = fe_values.JxW(q);
+    for (unsigned i = 0; i < n; ++i) {
+      const unsigned ci = component[i];
+      for (unsigned j = 0; j <= i; ++j) {
+        const unsigned cj = component[j];
+        double k = lame.lambda * grad[i][ci] * grad[j][cj] + lame.mu * grad[i][cj] * grad[j][ci];
+        if (ci == cj) k += lame.mu * (grad[i] * grad[j]);
+        K(i, j) += k * JxW;
+      }
+    }
+  }
+  for (unsigned i = 0; i < n; ++i)
+    for (unsigned j = i + 1; j < n; ++j) K(i, j) = K(j, i);
+}
+
+void check_problem(const Problem& p) {
+  if (p.degree != 1 && p.degree != 2) throw InputError("fem: degree must be 1 or 2");
+  require_positive("youngs_modulus", p.material.youngs_modulus);
+  if (!(p.material.poisson_ratio > -1 && p.material.poisson_ratio < 0.5))
+    throw InputError("fem: poisson_ratio must lie in (-1, 0.5)");
+  if (p.strains.empty()) throw InputError("fem: no strain level given");
+  for (double e : p.strains) require_finite("strain", e);
+  if (std::all_of(p.strains.begin(), p.strains.end(), [](double e) { return e == 0; }))
+    throw InputError("fem: every strain level is zero");
+  require_positive("relative_tolerance", p.solver.relative_tolerance);
+  if (p.solver.max_iterations <= 0) throw InputError("fem: max_iterations must be positive");
+  if (p.solver.preconditioner != "gamg" && p.solver.preconditioner != "mumps")
+    throw InputError("fem: preconditioner must be gamg or mumps");
+  for (const auto& x : p.points)
+    for (double c : x) require_finite("point coordinate", c);
+}
+
+struct KspResult {
+  int iterations = 0;
+  double relative_residual = 0;
+};
+
+// CG + GAMG (or MUMPS Cholesky) through raw PETSc: deal.II 9.4 has no GAMG wrapper, and GAMG
+// needs block size 3 and the rigid-body modes on the matrix (fem-meshing.md §3).
+KspResult solve_with_petsc(PETScWrappers::MPI::SparseMatrix& matrix, PETScWrappers::MPI::Vector& rhs,
+                           PETScWrappers::MPI::Vector& solution, const std::vector<double>& owned_coordinates,
+                           const Problem& problem, MPI_Comm comm) {
+  Mat A = matrix.petsc_matrix();
+  petsc_check(MatSetBlockSize(A, 3), "MatSetBlockSize");
+  petsc_check(MatSetOption(A, MAT_SYMMETRIC, PETSC_TRUE), "MatSetOption(SYMMETRIC)");
+  petsc_check(MatSetOption(A, MAT_SPD, PETSC_TRUE), "MatSetOption(SPD)");
+
+  Vec coordinates = nullptr;
+  MatNullSpace near_null_space = nullptr;
+  KSP ksp = nullptr;
+  KspResult result;
+  const auto cleanup = [&] {
+    if (ksp) KSPDestroy(&ksp);
+    if (near_null_space) MatNullSpaceDestroy(&near_null_space);
+    if (coordinates) VecDestroy(&coordinates);
+  };
+  try {
+    petsc_check(VecCreateMPI(comm, static_cast<PetscInt>(owned_coordinates.size()), PETSC_DETERMINE, &coordinates), "VecCreateMPI");
+    petsc_check(VecSetBlockSize(coordinates, 3), "VecSetBlockSize");
+    PetscScalar* values = nullptr;
+    petsc_check(VecGetArray(coordinates, &values), "VecGetArray");
+    std::copy(owned_coordinates.begin(), owned_coordinates.end(), values);
+    petsc_check(VecRestoreArray(coordinates, &values), "VecRestoreArray");
+    petsc_check(MatNullSpaceCreateRigidBody(coordinates, &near_null_space), "MatNullSpaceCreateRigidBody");
+    petsc_check(MatSetNearNullSpace(A, near_null_space), "MatSetNearNullSpace");
+
+    petsc_check(KSPCreate(comm, &ksp), "KSPCreate");
+    petsc_check(KSPSetOperators(ksp, A, A), "KSPSetOperators");
+    PC pc = nullptr;
+    petsc_check(KSPGetPC(ksp, &pc), "KSPGetPC");
+    if (problem.solver.preconditioner == "mumps") {
+      petsc_check(KSPSetType(ksp, KSPPREONLY), "KSPSetType");
+      petsc_check(PCSetType(pc, PCCHOLESKY), "PCSetType");
+      petsc_check(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS), "PCFactorSetMatSolverType");
+    } else {
+      petsc_check(KSPSetType(ksp, KSPCG), "KSPSetType");
+      petsc_check(KSPSetNormType(ksp, KSP_NORM_UNPRECONDITIONED), "KSPSetNormType");
+      petsc_check(KSPSetTolerances(ksp, problem.solver.relative_tolerance, 0.0, PETSC_DEFAULT, problem.solver.max_iterations),
+                  "KSPSetTolerances");
+      petsc_check(PCSetType(pc, PCGAMG), "PCSetType");
+      // Unsmoothed aggregation is the fastest for single P2 solves; for P1 PETSc's smoothed
+      // default is as good or better from 250k DoFs on (fem-meshing.md §8b). Never a threshold.
+      const int nsmooths = problem.solver.gamg_agg_nsmooths >= 0 ? problem.solver.gamg_agg_nsmooths : (problem.degree == 2 ? 0 : -1);
+      if (nsmooths >= 0) petsc_check(PCGAMGSetNSmooths(pc, nsmooths), "PCGAMGSetNSmooths");
+    }
+    petsc_check(KSPSetFromOptions(ksp), "KSPSetFromOptions");
+    petsc_check(KSPSolve(ksp, rhs, solution), "KSPSolve");
+    KSPConvergedReason reason;
+    petsc_check(KSPGetConvergedReason(ksp, &reason), "KSPGetConvergedReason");
+    PetscInt iterations = 0;
+    petsc_check(KSPGetIterationNumber(ksp, &iterations), "KSPGetIterationNumber");
+    result.iterations = static_cast<int>(iterations);
+    if (reason < 0)
+      throw RunError(fmt::format("fem: the linear solver failed ({} after {} iterations); a singular or indefinite system?",
+                                 KSPConvergedReasons[reason], iterations));
+    // True residual, independent of what the KSP monitored.
+    PETScWrappers::MPI::Vector residual(rhs);
+    matrix.vmult(residual, solution);
+    residual -= rhs;
+    result.relative_residual = residual.l2_norm() / rhs.l2_norm();
+    const double accept = problem.solver.preconditioner == "mumps" ? 1e-8 : 10 * problem.solver.relative_tolerance;
+    if (!(result.relative_residual <= accept))
+      throw RunError(fmt::format("fem: the solution has relative residual {:.3g} (singular system?)", result.relative_residual));
+  } catch (...) {
+    cleanup();
+    throw;
+  }
+  cleanup();
+  return result;
+}
+
+struct LocatedPoint {
+  std::size_t tet;
+  std::array<double, 4> barycentric;
+};
+
+// The first tet (in mesh order) that contains p, with a relative tolerance for points on faces.
+std::optional<LocatedPoint> locate_point(const TetMesh& mesh, const std::array<double, 3>& p) {
+  for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+    const auto& c = mesh.tets[t];
+    const auto& x0 = mesh.vertices[c[0]];
+    double m[3][3];
+    for (int col = 0; col < 3; ++col)
+      for (int row = 0; row < 3; ++row) m[row][col] = mesh.vertices[c[static_cast<std::size_t>(col) + 1]][row] - x0[row];
+    const double r[3] = {p[0] - x0[0], p[1] - x0[1], p[2] - x0[2]};
+    // Quick rejection by the bounding box of the tet.
+    bool outside = false;
+    for (int a = 0; a < 3 && !outside; ++a) {
+      const double lo = std::min({0.0, m[a][0], m[a][1], m[a][2]}), hi = std::max({0.0, m[a][0], m[a][1], m[a][2]});
+      const double slack = 1e-9 * (hi - lo);
+      outside = r[a] < lo - slack || r[a] > hi + slack;
+    }
+    if (outside) continue;
+    const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                       m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    // Cramer's rule for m * lambda = r.
+    const auto column_replaced = [&](int k) {
+      double a[3][3];
+      for (int row = 0; row < 3; ++row)
+        for (int col = 0; col < 3; ++col) a[row][col] = col == k ? r[row] : m[row][col];
+      return a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+             a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    };
+    const double l1 = column_replaced(0) / det, l2 = column_replaced(1) / det, l3 = column_replaced(2) / det;
+    const double l0 = 1 - l1 - l2 - l3;
+    constexpr double kTolerance = -1e-10;
+    if (l0 >= kTolerance && l1 >= kTolerance && l2 >= kTolerance && l3 >= kTolerance) return LocatedPoint{t, {l0, l1, l2, l3}};
+  }
+  return std::nullopt;
+}
+
+std::array<double, 3> nearest_vertex(const TetMesh& mesh, const std::array<double, 3>& p) {
+  double best = std::numeric_limits<double>::infinity();
+  std::array<double, 3> nearest = p;
+  for (const auto& v : mesh.vertices) {
+    const double d2 = std::pow(v[0] - p[0], 2) + std::pow(v[1] - p[1], 2) + std::pow(v[2] - p[2], 2);
+    if (d2 < best) {
+      best = d2;
+      nearest = v;
+    }
+  }
+  return nearest;
+}
+
+}  // namespace
+
+const char* loading_name(Loading loading) { return loading == Loading::roller_roller ? "roller" : "clamped"; }
+
+Loading loading_from_name(const std::string& name) {
+  if (name == "roller" || name == "roller_roller" || name == "roller-roller") return Loading::roller_roller;
+  if (name == "clamped" || name == "clamped_clamped" || name == "clamped-clamped") return Loading::clamped_clamped;
+  throw InputError(fmt::format("fem: unknown boundary condition '{}' (roller or clamped)", name));
+}
+
+Result solve(const TetMesh& mesh, const Problem& problem) {
+  check_problem(problem);
+  const double t_start = wall_seconds(), cpu_start = cpu_seconds();
+  const MPI_Comm comm = MPI_COMM_WORLD;
+  Result result;
+  result.degree = problem.degree;
+  result.loading = problem.loading;
+  result.material = problem.material;
+  result.strains = problem.strains;
+  result.ranks = Utilities::MPI::n_mpi_processes(comm);
+  result.cells = mesh.tets.size();
+  result.vertices = mesh.vertices.size();
+  result.height = mesh.box.extent(2);
+  result.area = mesh.box.extent(0) * mesh.box.extent(1);
+  result.box = mesh.box;
+  if (!(result.height > 0 && result.area > 0)) throw InputError("fem: the mesh box is empty");
+  double t = wall_seconds();
+  const auto stage = [&](const char* name) {
+    const double now = wall_seconds();
+    result.stage_seconds[name] = now - t;
+    t = now;
+  };
+
+  // Singular-system check before any solve.
+  const ComponentSupport support = component_support(mesh);
+  result.components = support.count;
+  for (std::size_t c = 0; c < support.count; ++c)
+    if (!support.bottom[c] && !support.top[c])
+      throw RunError(fmt::format("fem: singular system: a face-connected component of {} tets touches neither loaded plane "
+                                 "(clean the solid first: it is not held by either plate)",
+                                 support.tets[c]));
+  const std::vector<Pin> pins = problem.loading == Loading::roller_roller ? choose_pins(mesh, support) : std::vector<Pin>{};
+  for (const Pin& pin : pins) result.pins.push_back({mesh.vertices[pin.vertex], pin.fix_x, true});
+  stage("components_pins_s");
+
+  // parallel::shared: every rank holds the whole (serial) mesh, which builds faster than p:f:t
+  // for 2 ranks (fem-meshing.md §7); METIS partitions the cells. Artificial cells (neither owned
+  // nor ghost) let the DoF and boundary-value loops skip the other ranks' cells.
+  parallel::shared::Triangulation<3> tria(comm, Triangulation<3>::none, true,
+                                          parallel::shared::Triangulation<3>::partition_metis);
+  internal::build_triangulation(mesh, tria);
+  // deal.II 9.4 accepts inverted tets silently (fem-meshing.md §2); checked on all ranks together.
+  unsigned inverted = 0;
+  for (const auto& cell : tria.active_cell_iterators())
+    if (cell->is_locally_owned() && !(cell->measure() > 0)) ++inverted;
+  if (Utilities::MPI::sum(inverted, comm) > 0) throw RunError("fem: the mesh has cells of non-positive volume (inverted tetrahedra)");
+  stage("triangulation_s");
+
+  const FESystem<3> fe(FE_SimplexP<3>(static_cast<unsigned>(problem.degree)), 3);
+  const MappingFE<3> mapping(FE_SimplexP<3>(1));
+  // The stiffness integrand has degree 2(p-1): one point is exact for P1, QGaussSimplex(2)
+  // (exact to degree 3) for P2. Fewer points than fem-meshing.md's p+1 with the same matrix.
+  const QGaussSimplex<3> quadrature(static_cast<unsigned>(problem.degree));
+  DoFHandler<3> dof(tria);
+  dof.distribute_dofs(fe);  // no renumbering: keeps the node-blocked order GAMG's block size needs
+  result.dofs = dof.n_dofs();
+  const IndexSet owned = dof.locally_owned_dofs();
+  IndexSet relevant;
+  DoFTools::extract_locally_relevant_dofs(dof, relevant);
+  {
+    int blocked = owned.is_contiguous() && owned.n_elements() % 3 == 0;
+    std::vector<types::global_dof_index> dofs(fe.n_dofs_per_cell());
+    for (const auto& cell : dof.active_cell_iterators()) {
+      if (!cell->is_locally_owned()) continue;
+      cell->get_dof_indices(dofs);
+      for (unsigned i = 0; i < dofs.size(); ++i) blocked = blocked && dofs[i] % 3 == fe.system_to_component_index(i).first;
+    }
+    if (Utilities::MPI::min(blocked, comm) == 0)
+      throw RunError("fem: DoF numbering is not in contiguous node blocks (dof % 3 == component); GAMG's block size 3 would be wrong");
+  }
+
+  // Boundary conditions at the reference strain (the largest in magnitude); the other strain
+  // levels are exact multiples of this solution.
+  const double reference_strain =
+      *std::max_element(problem.strains.begin(), problem.strains.end(), [](double a, double b) { return std::abs(a) < std::abs(b); });
+  const double top_displacement = -reference_strain * result.height;
+  AffineConstraints<double> constraints;
+  constraints.reinit(relevant);
+  const FEValuesExtractors::Scalar uz(2);
+  if (problem.loading == Loading::roller_roller) {
+    VectorTools::interpolate_boundary_values(mapping, dof, meshing::kBoundaryBottom, Functions::ZeroFunction<3>(3), constraints,
+                                             fe.component_mask(uz));
+    VectorTools::interpolate_boundary_values(mapping, dof, meshing::kBoundaryTop,
+                                             Functions::ConstantFunction<3>(std::vector<double>{0, 0, top_displacement}),
+                                             constraints, fe.component_mask(uz));
+    std::vector<char> pin_x(mesh.vertices.size(), 0), pin_y(mesh.vertices.size(), 0);
+    for (const Pin& pin : pins) {
+      pin_y[pin.vertex] = 1;
+      if (pin.fix_x) pin_x[pin.vertex] = 1;
+    }
+    for (const auto& cell : dof.active_cell_iterators()) {
+      if (!cell->is_locally_owned() && !cell->is_ghost()) continue;
+      for (const unsigned v : cell->vertex_indices()) {
+        const unsigned index = cell->vertex_index(v);
+        for (unsigned component = 0; component < 2; ++component) {
+          if (!(component == 0 ? pin_x[index] : pin_y[index])) continue;
+          const auto d = cell->vertex_dof_index(v, component);
+          if (!constraints.is_constrained(d)) constraints.add_line(d);
+        }
+      }
+    }
+  } else {
+    VectorTools::interpolate_boundary_values(mapping, dof, meshing::kBoundaryBottom, Functions::ZeroFunction<3>(3), constraints);
+    VectorTools::interpolate_boundary_values(mapping, dof, meshing::kBoundaryTop,
+                                             Functions::ConstantFunction<3>(std::vector<double>{0, 0, top_displacement}),
+                                             constraints);
+  }
+  constraints.close();
+  stage("dofs_constraints_s");
+
+  DynamicSparsityPattern dsp(relevant);
+  DoFTools::make_sparsity_pattern(dof, dsp, constraints, false);
+  SparsityTools::distribute_sparsity_pattern(dsp, owned, comm, relevant);
+  PETScWrappers::MPI::SparseMatrix matrix;
+  matrix.reinit(owned, owned, dsp, comm);
+  PETScWrappers::MPI::Vector rhs(owned, comm), solution(owned, comm);
+
+  const internal::Lame lame = internal::lame(problem.material);
+  FEValues<3> fe_values(mapping, fe, quadrature, update_gradients | update_JxW_values);
+  FullMatrix<double> K(fe.n_dofs_per_cell(), fe.n_dofs_per_cell());
+  Vector<double> f(fe.n_dofs_per_cell());
+  std::vector<types::global_dof_index> dofs(fe.n_dofs_per_cell());
+  for (const auto& cell : dof.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
+    fe_values.reinit(cell);
+    cell_stiffness(fe_values, lame, K);
+    f = 0;
+    cell->get_dof_indices(dofs);
+    constraints.distribute_local_to_global(K, f, dofs, matrix, rhs);  // also moves the prescribed values to the rhs
+  }
+  matrix.compress(VectorOperation::add);
+  rhs.compress(VectorOperation::add);
+  stage("assembly_s");
+
+  // Node coordinates of the owned DoFs, interleaved like the DoFs, for the rigid-body modes
+  // (from the support points of each owned cell; faster than a std::map of all DoFs).
+  std::vector<double> owned_coordinates(owned.n_elements());
+  {
+    const types::global_dof_index first = *owned.begin();
+    FEValues<3> at_support(mapping, fe, Quadrature<3>(fe.get_unit_support_points()), update_quadrature_points);
+    for (const auto& cell : dof.active_cell_iterators()) {
+      if (!cell->is_locally_owned()) continue;
+      at_support.reinit(cell);
+      cell->get_dof_indices(dofs);
+      for (unsigned i = 0; i < dofs.size(); ++i)
+        if (owned.is_element(dofs[i])) owned_coordinates[dofs[i] - first] = at_support.quadrature_point(i)[static_cast<unsigned>(dofs[i] % 3)];
+    }
+  }
+  const KspResult ksp = solve_with_petsc(matrix, rhs, solution, owned_coordinates, problem, comm);
+  result.iterations = ksp.iterations;
+  result.relative_residual = ksp.relative_residual;
+  constraints.distribute(solution);
+  PETScWrappers::MPI::Vector displacement(owned, relevant, comm);
+  displacement = solution;
+  stage("solve_s");
+
+  // Reaction: F = sum over the top z-DoFs of (K u)_i with K assembled without constraints; the
+  // traction integral is badly wrong with P1 (fem-meshing.md §3, §8b item 5).
+  const IndexSet top_z = DoFTools::extract_boundary_dofs(dof, fe.component_mask(uz), {meshing::kBoundaryTop});
+  double reaction = 0;
+  Vector<double> u_cell(fe.n_dofs_per_cell());
+  for (const auto& cell : dof.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
+    cell->get_dof_indices(dofs);
+    if (std::none_of(dofs.begin(), dofs.end(), [&](types::global_dof_index d) { return top_z.is_element(d); })) continue;
+    fe_values.reinit(cell);
+    cell_stiffness(fe_values, lame, K);
+    cell->get_dof_values(displacement, u_cell);
+    K.vmult(f, u_cell);
+    for (unsigned i = 0; i < dofs.size(); ++i)
+      if (top_z.is_element(dofs[i])) reaction += f[i];
+  }
+  reaction = Utilities::MPI::sum(reaction, comm);
+  for (double e : problem.strains) result.reaction_force.push_back(reaction * e / reference_strain);
+  result.effective_modulus = (-reaction / result.area) / reference_strain;
+  stage("reaction_s");
+
+  // Control points by a cached exact search (fem-meshing.md §4: VectorTools::point_value without
+  // a cache picks wrong cells on tets in 9.4.1; RemotePointEvaluation is correct but its reinit
+  // took 23 s at 1.2M cells here). Every rank holds the mesh, and deal.II keeps the cell order
+  // and vertex order of create_triangulation, so the containing tet and its barycentric
+  // coordinates give the deal.II cell and the reference point (MappingFE of degree 1 is affine).
+  // A point outside the mesh (in a pore) is evaluated at the nearest mesh vertex instead.
+  if (!problem.points.empty()) {
+    std::vector<DoFHandler<3>::active_cell_iterator> cell_of_index(tria.n_active_cells());
+    for (const auto& cell : dof.active_cell_iterators()) cell_of_index[cell->active_cell_index()] = cell;
+    for (const auto& p : problem.points) {
+      PointDisplacement pd;
+      pd.point = p;
+      auto located = locate_point(mesh, p);
+      if (!located) {
+        pd.inside = false;
+        pd.evaluated_at = nearest_vertex(mesh, p);
+        located = locate_point(mesh, pd.evaluated_at);
+        if (!located) throw RunError("fem: a mesh vertex could not be located in its own mesh");
+      } else {
+        pd.evaluated_at = p;
+      }
+      const auto& cell = cell_of_index[located->tet];
+      std::array<double, 3> u{0, 0, 0};
+      int order_matches = 1;
+      if (cell->is_locally_owned()) {
+        const Point<3> reference(located->barycentric[1], located->barycentric[2], located->barycentric[3]);
+        FEValues<3> at_point(mapping, fe, Quadrature<3>(std::vector<Point<3>>{reference}), update_values | update_quadrature_points);
+        at_point.reinit(cell);
+        const Point<3> mapped = at_point.quadrature_point(0);
+        order_matches = mapped.distance(Point<3>(pd.evaluated_at[0], pd.evaluated_at[1], pd.evaluated_at[2])) <= 1e-8 * result.height;
+        std::vector<Vector<double>> values(1, Vector<double>(3));
+        at_point.get_function_values(displacement, values);
+        u = {values[0][0], values[0][1], values[0][2]};
+      }
+      if (Utilities::MPI::min(order_matches, comm) == 0)
+        throw RunError("fem: deal.II's cell order differs from the mesh's (point evaluation would be wrong)");
+      // Exactly one rank owns the cell; the others contribute zeros.
+      u = {Utilities::MPI::sum(u[0], comm), Utilities::MPI::sum(u[1], comm), Utilities::MPI::sum(u[2], comm)};
+      for (double e : problem.strains) {
+        const double s = e / reference_strain;
+        pd.displacement.push_back({s * u[0], s * u[1], s * u[2]});
+      }
+      result.points.push_back(pd);
+    }
+    stage("points_s");
+  }
+
+  if (!problem.vtu_directory.empty()) {
+    internal::SolvedFields fields;
+    fields.dof = &dof;
+    fields.mapping = &mapping;
+    fields.displacement = &displacement;
+    fields.reference_strain = reference_strain;
+    fields.lame = lame;
+    result.vtu_files = internal::write_fields(fields, problem.strains, problem.vtu_directory, comm);
+    stage("output_s");
+  }
+  result.wall_s = wall_seconds() - t_start;
+  result.cpu_s = cpu_seconds() - cpu_start;
+  return result;
+}
+
+nlohmann::json to_json(const Result& r) {
+  nlohmann::json pins = nlohmann::json::array();
+  for (const auto& p : r.pins) pins.push_back({{"xyz", p.xyz}, {"u_x", p.x}, {"u_y", p.y}});
+  nlohmann::json points = nlohmann::json::array();
+  for (const auto& p : r.points)
+    points.push_back({{"xyz", p.point}, {"inside", p.inside}, {"evaluated_at", p.evaluated_at}, {"u", p.displacement}});
+  return {{"cells", r.cells},
+          {"vertices", r.vertices},
+          {"dofs", r.dofs},
+          {"degree", r.degree},
+          {"components", r.components},
+          {"ranks", r.ranks},
+          {"boundary_condition", loading_name(r.loading)},
+          {"youngs_modulus", r.material.youngs_modulus},
+          {"poisson_ratio", r.material.poisson_ratio},
+          {"height", r.height},
+          {"area", r.area},
+          {"box", {{"lo", r.box.lo}, {"hi", r.box.hi}}},
+          {"pins", pins},
+          {"strains", r.strains},
+          {"solve", "one solve at the largest strain; other strains scaled (linear problem, proportional loading)"},
+          {"iterations", r.iterations},
+          {"relative_residual", r.relative_residual},
+          {"reaction_force", r.reaction_force},
+          {"E_eff", r.effective_modulus},
+          {"E_eff_over_E", r.effective_modulus / r.material.youngs_modulus},
+          {"points", points},
+          {"stage_s", r.stage_seconds},
+          {"wall_s", r.wall_s},
+          {"cpu_s", r.cpu_s},
+          {"vtu", r.vtu_files},
+          {"versions",
+           {{"deal.II", DEAL_II_PACKAGE_VERSION},
+            {"PETSc", fmt::format("{}.{}.{}", PETSC_VERSION_MAJOR, PETSC_VERSION_MINOR, PETSC_VERSION_SUBMINOR)}}}};
+}
+
+}  // namespace demfem::fem

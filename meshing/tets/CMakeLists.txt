@@ -1,0 +1,13 @@
+# demfem_tets: tetrahedral meshes (TetMesh, cleanup, quality, .msh/.vtu I/O) and the CGAL Mesh_3
+# image mesher. CGAL is private and confined to src/image_mesher.cpp (a 1.5-2 min translation
+# unit, fem-meshing.md §0); the public headers are plain C++.
+find_package(CGAL 5.5 REQUIRED)
+add_library(demfem_tets
+  src/tet_mesh.cpp
+  src/msh_io.cpp
+  src/image_mesher.cpp
+  src/tets_cli.cpp
+)
+target_include_directories(demfem_tets PUBLIC include)
+target_link_libraries(demfem_tets PUBLIC demfem_meshing demfem_common PRIVATE CGAL::CGAL gmsh CLI11::CLI11 PkgConfig::TOMLPP fmt::fmt)
+demfem_warnings(demfem_tets)
