@@ -86,13 +86,16 @@ TEST(Validate, ListNamesTheShippedCases) {
   for (const char* name : {"fcc", "bcc", "sandstone"}) EXPECT_NE(r.output.find(name), std::string::npos);
 }
 
-TEST(Validate, QuickFccRunsEndToEndWithConsistentOutputs) {
+TEST(Validate, QuickFccStaysInsideItsMeasuredTolerance) {
   const fs::path dir = scratch("fcc");
   const Result r = run("fcc --quick --out " + dir.string());
   EXPECT_EQ(r.status, 0) << r.output;
   expect_consistent_outputs(dir);
   const auto summary = demfem::read_json((dir / "summary.json").string());
-  EXPECT_TRUE(summary["pass"].is_null() || summary["pass"].get<bool>());
+  ASSERT_TRUE(summary["pass"].is_boolean());
+  EXPECT_TRUE(summary["pass"].get<bool>());
+  EXPECT_EQ(summary["tolerances"]["rel_rms_uz"]["limit"].get<double>(), 0.15);
+  EXPECT_LE(summary["metrics"]["rel_rms_uz"].get<double>(), 0.15);
   EXPECT_EQ(summary["case"], "fcc");
 }
 
