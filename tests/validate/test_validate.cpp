@@ -144,5 +144,6 @@ TEST(Validate, BadCaseFilesExitWithTwo) {
   bad(geometry + "[points]\nP1 = [10, 10, 41]\n", "outside the image box");
   bad("[geometry]\nsource = \"file\"\npath = \"missing.raw\"\n", "does not exist");
   bad(geometry + "[dem]\nbond_modulus = 1\n", "bond_modulus");
+  bad(geometry + "[loading]\nboundary = \"clamped\"\n", "roller");
   EXPECT_EQ(run("no_such_case").status, 2);
 }

@@ -121,6 +121,10 @@ int validate_case(const ValidateOptions& options) {
   fem::on_root_then_share([] {});  // the resolved case exists before any rank reads it
   const Case c = load_case(resolved);
   const std::vector<double>& strains = c.loading.strains;
+  // The FEM has clamped plates; the DEM's walls are frictionless planes only, so a clamped
+  // comparison would set two different boundary conditions against each other.
+  if (c.loading.boundary != "roller")
+    throw InputError("loading.boundary = \"" + c.loading.boundary + "\": the DEM has roller (frictionless) plates only so far");
 
   // One cleaned solid for both models (DESIGN.md §5).
   meshing::VoxelImage solid;
