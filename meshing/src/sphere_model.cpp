@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 #include <fmt/format.h>
 
@@ -107,17 +108,27 @@ SphereModel build_sphere_model(const VoxelImage& image, const SphereModelParams&
   std::vector<VoxelSphere> kept = reduce_spheres(image, radii, params.eps);
   model.n_before_rmin = kept.size();
   if (params.r_min) {
-    const double r_min = *params.r_min;
-    kept.erase(std::remove_if(kept.begin(), kept.end(), [&](const VoxelSphere& s) { return s.radius() < r_min; }),
-               kept.end());
-    if (kept.empty()) throw InputError(fmt::format("r_min = {} removes every sphere", r_min));
+    kept = drop_below(kept, *params.r_min);
+    if (kept.empty()) throw InputError(fmt::format("r_min = {} removes every sphere", *params.r_min));
   }
-  for (const VoxelSphere& s : kept) {
-    if (model.radius_histogram.size() <= s.half_steps) model.radius_histogram.resize(s.half_steps + 1, 0);
-    ++model.radius_histogram[s.half_steps];
-  }
+  model.radius_histogram = radius_histogram(kept);
   model.kept = std::move(kept);
   return model;
+}
+
+std::vector<VoxelSphere> drop_below(const std::vector<VoxelSphere>& kept, double r_min) {
+  std::vector<VoxelSphere> out;
+  std::copy_if(kept.begin(), kept.end(), std::back_inserter(out), [&](const VoxelSphere& s) { return s.radius() >= r_min; });
+  return out;
+}
+
+std::vector<std::size_t> radius_histogram(const std::vector<VoxelSphere>& spheres) {
+  std::vector<std::size_t> histogram;
+  for (const VoxelSphere& s : spheres) {
+    if (histogram.size() <= s.half_steps) histogram.resize(std::size_t(s.half_steps) + 1, 0);
+    ++histogram[s.half_steps];
+  }
+  return histogram;
 }
 
 std::vector<Sphere> to_spheres(const VoxelImage& image, const std::vector<VoxelSphere>& kept) {

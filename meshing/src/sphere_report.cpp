@@ -104,14 +104,8 @@ void run_sphere_sweep(const VoxelImage& image, const SweepSpec& spec, const std:
       const std::vector<VoxelSphere> reduced = reduce_spheres(image, radii, eps);
       const double reduce_s = wall_seconds() - t0;
       for (double r_min : spec.r_min) {
-        std::vector<VoxelSphere> kept;
-        std::copy_if(reduced.begin(), reduced.end(), std::back_inserter(kept),
-                     [&](const VoxelSphere& s) { return s.radius() >= r_min; });
-        std::vector<std::size_t> histogram;
-        for (const VoxelSphere& s : kept) {
-          if (histogram.size() <= s.half_steps) histogram.resize(s.half_steps + 1, 0);
-          ++histogram[s.half_steps];
-        }
+        const std::vector<VoxelSphere> kept = drop_below(reduced, r_min);
+        const std::vector<std::size_t> histogram = radius_histogram(kept);
         row(eps, r_max, r_min, "n_spheres", 0, double(kept.size()));
         row(eps, r_max, r_min, "n_smallest", 0.5, histogram.empty() ? 0.0 : double(histogram[0]));
         for (std::size_t h = 0; h < histogram.size(); ++h)

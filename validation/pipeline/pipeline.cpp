@@ -30,6 +30,9 @@
 namespace demfem::validation {
 namespace {
 
+/// Monte Carlo volume loss of the sphere model in validation runs: 1e6 points (s.e. ~1e-4 here).
+const meshing::FidelityOptions kFidelity{1'000'000, 1};
+
 /// Voxel centres of the solid on the section plane, subsampled to about 120 x 120 points.
 std::vector<std::array<double, 3>> section_samples(const meshing::VoxelImage& solid, const SectionSpec& section) {
   const int a = section.axis, u = (a + 1) % 3, v = (a + 2) % 3;
@@ -150,7 +153,7 @@ int validate_case(const ValidateOptions& options) {
     stage_s["image"] = wall_seconds() - t;
 
     t = wall_seconds();
-    spheres = meshing::run_sphere_model(solid, c.spheres, meshing::FidelityOptions{1'000'000, 1});
+    spheres = meshing::run_sphere_model(solid, c.spheres, kFidelity);
     stage_s["spheres"] = wall_seconds() - t;
     std::cout << fmt::format("spheres: {} from {} solid voxels, volume loss {:.4f}\n", spheres.spheres.size(),
                              solid.count_solid(), spheres.volume_loss.value);
@@ -197,17 +200,15 @@ int validate_case(const ValidateOptions& options) {
     }
   }
   const std::size_t n_points = resolved_points.size();
-  auto fem_series = [&](std::size_t point) {
-    std::vector<std::array<double, 3>> u(strains.size(), {0, 0, 0});
-    std::size_t k = 0;
-    for (std::size_t s = 0; s < strains.size(); ++s)
-      if (strains[s] > 0) u[s] = fem_result.points[point].displacement[k++];
-    return u;
-  };
-  for (std::size_t p = 0; p < n_points; ++p) {
-    dem_u.u.push_back(dem_outcome.u[p]);
-    fem_u.u.push_back(fem_series(p));
-  }
+  // FEM displacements per point (control points, then section samples) at every strain; the FEM
+  // solved only the strains above 0, and strain 0 is the undeformed state.
+  std::vector<std::vector<std::array<double, 3>>> fem_all(fem_result.points.size(),
+                                                          std::vector<std::array<double, 3>>(strains.size(), {0, 0, 0}));
+  for (std::size_t point = 0; point < fem_all.size(); ++point)
+    for (std::size_t s = 0, k = 0; s < strains.size(); ++s)
+      if (strains[s] > 0) fem_all[point][s] = fem_result.points[point].displacement[k++];
+  dem_u.u.assign(dem_outcome.u.begin(), dem_outcome.u.begin() + std::ptrdiff_t(n_points));
+  fem_u.u.assign(fem_all.begin(), fem_all.begin() + std::ptrdiff_t(n_points));
   // The pre-contact window ends at the geometry's predicted contact strain where the case has one
   // (the lattices): the DEM's first new contact is often a pair of neighbouring spheres of the same
   // body whose gap is just above the bonding gap, which says nothing about the designed gaps.
@@ -231,7 +232,7 @@ int validate_case(const ValidateOptions& options) {
       }
       for (std::size_t q = 0; q < samples.size(); ++q) {
         const auto& x = samples[q];
-        section << fmt::format("FEM,{},{},{},{},{}\n", strains[s], x[0], x[1], x[2], fem_series(n_points + q)[s][2]);
+        section << fmt::format("FEM,{},{},{},{},{}\n", strains[s], x[0], x[1], x[2], fem_all[n_points + q][s][2]);
       }
     }
   }
@@ -288,7 +289,7 @@ int validate_case(const ValidateOptions& options) {
   run["overrides"] = options.overrides;
   run["dem"] = dem_outcome.summary;
   run["fem"] = fem_json;
-  run["spheres"] = meshing::sphere_stats_json(solid, c.spheres, meshing::FidelityOptions{1'000'000, 1}, spheres);
+  run["spheres"] = meshing::sphere_stats_json(solid, c.spheres, kFidelity, spheres);
   run["mesh_options"] = meshing::to_json(mesh_options);
   run["stage_wall_s"] = stage_s;
   write_json(out + "/run.json", run);

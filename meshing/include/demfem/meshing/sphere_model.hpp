@@ -54,6 +54,12 @@ SphereModel build_sphere_model(const VoxelImage& image, const SphereModelParams&
 /// all-pairs reference. Returns the kept voxels in selection order (before R_min).
 std::vector<VoxelSphere> reduce_spheres(const VoxelImage& image, const std::vector<std::uint16_t>& radii, double eps);
 
+/// The R_min rule (DESIGN.md §3.5): the kept spheres with r >= r_min, in selection order.
+std::vector<VoxelSphere> drop_below(const std::vector<VoxelSphere>& kept, double r_min);
+
+/// Count of spheres per half_steps (index 0 = r 0.5), as long as the largest radius needs.
+std::vector<std::size_t> radius_histogram(const std::vector<VoxelSphere>& spheres);
+
 /// Centres in voxel coordinates (voxel centre i + 0.5) and radii, in selection order.
 std::vector<Sphere> to_spheres(const VoxelImage& image, const std::vector<VoxelSphere>& kept);
 
