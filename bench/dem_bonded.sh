@@ -25,5 +25,5 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 "$build/apps/demfem" spheres "$root/cases/sandstone/berea_icl_100.raw" --dims 100 100 100 --eps 0.9 --rmax 4.5 \
   --rmin 1.0 --clean --mc-samples 100000 --out "$work/spheres.csv" > /dev/null
-OMP_NUM_THREADS=$threads "$build/dem/dem_bench" bonded "$work/spheres.csv" "$steps"
+OMP_NUM_THREADS=$threads "$build/bench/dem_bench" bonded "$work/spheres.csv" "$steps"
 echo "target: >= 4.5e6 particle-steps/CPU-s (10 x Yade CohFrict 4.5e5)"

@@ -39,7 +39,7 @@ field() { sed -n -E "s/(^|.* )$1=([^ ]*).*/\2/p" <<< "$2" | head -1; }
 
 printf '%-8s %-8s %12s %14s %18s %10s\n' lattice engine steps dt_s particle_steps/cpu_s force_N
 for lattice in sc fcc; do
-  out="$(OMP_NUM_THREADS=$threads "$build/dem/dem_bench" "$lattice" "$steps")"
+  out="$(OMP_NUM_THREADS=$threads "$build/bench/dem_bench" "$lattice" "$steps")"
   printf '%-8s %-8s %12s %14s %18s %10s\n' "$lattice" demfem "$steps" "$(field dt "$out")" \
     "$(field particle_steps_per_cpu_s "$out")" "$(field top_platen_force_N "$out")"
   if [[ -n "$lmp_bin" ]]; then

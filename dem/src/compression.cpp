@@ -9,7 +9,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
+#include <tuple>
 
 #include "binary_io.hpp"
 #include "demfem/common/error.hpp"
@@ -19,7 +21,7 @@
 namespace demfem::dem {
 namespace {
 
-constexpr char kDriverMagic[8] = {'D', 'E', 'M', 'C', 'O', 'M', 'P', '1'};
+constexpr char kDriverMagic[8] = {'D', 'E', 'M', 'C', 'O', 'M', 'P', '2'};
 
 /// What a checkpoint must have been written with to continue this run: parameters and loading.
 std::string run_signature(const CompressionRequest& r) {
@@ -49,6 +51,38 @@ Extent sphere_extent(const std::vector<Sphere>& spheres) {
     }
   }
   return e;
+}
+
+/// Contact point of a pair: the middle of the gap on the line of centres (dem-model.md §1.1).
+Vec3 contact_point(const DemSystem& s, const PairKey& pair) {
+  const Particles& p = s.particles();
+  const Vec3 d = s.branch(pair);
+  const double distance = norm(d);
+  const double gap = distance - p.radius[pair.i] - p.radius[pair.j];
+  return p.position[pair.i] + ((p.radius[pair.i] + 0.5 * gap) / distance) * d;
+}
+
+void write_event(std::ostream& out, const std::optional<ContactEvent>& event) {
+  binary::write_value(out, static_cast<std::uint8_t>(event.has_value()));
+  binary::write_value(out, event.value_or(ContactEvent{}));
+}
+
+std::optional<ContactEvent> read_event(std::istream& in) {
+  std::uint8_t present = 0;
+  ContactEvent event;
+  binary::read_value(in, present);
+  binary::read_value(in, event);
+  return present ? std::optional<ContactEvent>(event) : std::nullopt;
+}
+
+nlohmann::json event_json(const std::optional<ContactEvent>& event) {
+  if (!event) return nullptr;
+  return {{"step", event->step},
+          {"strain", event->strain},
+          {"spheres", {event->pair.i, event->pair.j}},
+          {"location", {event->location.x, event->location.y, event->location.z}},
+          {"centre_distance", event->centre_distance},
+          {"pore_closing", event->pore_closing}};
 }
 
 }  // namespace
@@ -166,21 +200,30 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
       system_->add_wall({low, normal, {}});
       system_->add_wall({high, -normal, {}});
     }
-  system_->bond_initial_contacts();
-  system_->initialize();
-
   height_ = box.upper.z - box.lower.z;
   area_ = (box.upper.x - box.lower.x) * (box.upper.y - box.lower.y);
+  system_->bond_initial_contacts();
+  initial_bonds_ = BondGraph(*system_);
+  clamp_plate_spheres(bottom, top);
+  system_->initialize();
+
   top_wall_start_ = top;
   for (const Vec3& p : request_.control_points) carriers_.push_back(carrier_sphere(request_.spheres, p));
 
   // Loading rate (DESIGN.md §4): the target strain is reached after loading_transit_times P-wave transit
   // times of the sample, c = sqrt(E / rho) with E the stiffest modulus set (bond + its linear group, or the
-  // contact model), after a linear velocity ramp over one transit time.
+  // contact model) and rho the spheres' mass over their volume (the density with mass_scale and density
+  // scaling applied), after a linear velocity ramp over one transit time.
   const double modulus =
       std::max(system_->bonds().empty() ? 0.0 : engine.bond.young_modulus + engine.bonded_linear.young_modulus,
                engine.contact.young_modulus);
-  transit_time_ = height_ / std::sqrt(modulus / (engine.density * engine.mass_scale));
+  double mass = 0, volume = 0;
+  for (std::size_t k = 0; k < system_->particles().size(); ++k) {
+    const double r = system_->particles().radius[k];
+    mass += system_->particles().mass[k];
+    volume += 4.0 / 3.0 * kPi * r * r * r;
+  }
+  transit_time_ = height_ / std::sqrt(modulus / (mass / volume));
   const double duration_default = loading.loading_transit_times * transit_time_;
   ramp_time_ = std::min(transit_time_, 0.5 * duration_default);
   const double travel = request_.target_strain * height_;
@@ -200,6 +243,72 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
 
 CompressionRun::~CompressionRun() = default;
 
+// Clamped plates (DESIGN.md §5): the spheres that touch a plate in the reference state are its grip on the
+// sample and move with it, without sliding or rotating (DemSystem::prescribe_velocity takes a sphere out of
+// the integration and zeroes its spin; run() gives the top ones the plate velocity every step). Touching:
+// a gap to the plane (negative when the sphere crosses it) of at most the contact reference gap g_r, the
+// range of the engine's sphere-wall contact, plus 1e-9 x the sample height for the round-off of walls
+// placed from the sphere extent (the default walls sit g_r outside the outermost spheres; the validation's
+// walls at z = 0 and z = nz meet the first voxel layer, whose spheres have z - r = 0 exactly, r = k - 0.5).
+void CompressionRun::clamp_plate_spheres(double bottom, double top) {
+  if (request_.params.compression.plates != Plates::kClamped) return;
+  const double reach = request_.params.engine.contact_reference_gap + 1e-9 * height_;
+  for (std::size_t k = 0; k < request_.spheres.size(); ++k) {
+    const Sphere& s = request_.spheres[k];
+    const bool on_bottom = s.z - s.r - bottom <= reach, on_top = top - (s.z + s.r) <= reach;
+    if (on_bottom && on_top) throw InputError(fmt::format("clamped plates: sphere {} touches both plates", k));
+    if (on_bottom) bottom_plate_spheres_.push_back(static_cast<std::int32_t>(k));
+    if (on_top) top_plate_spheres_.push_back(static_cast<std::int32_t>(k));
+  }
+  for (const auto& [spheres, name, z] :
+       {std::tuple{&bottom_plate_spheres_, "bottom", bottom}, std::tuple{&top_plate_spheres_, "top", top}}) {
+    if (spheres->empty())
+      throw InputError(
+          fmt::format("clamped plates: no sphere touches the {} plate z = {} (gap <= {})", name, z, reach));
+    for (std::int32_t k : *spheres) system_->prescribe_velocity(k, {});
+  }
+}
+
+// The z-force the sample exerts on a plate. A plate is its wall together with the spheres it clamps, so
+// this is the wall's contact force plus the load those spheres receive (Particles::force: their bonds,
+// contacts and wall contacts, gathered in a fixed order, DESIGN.md §4 determinism, summed here in index
+// order). The clamped spheres' own wall contacts are internal to the plate: they enter both terms with
+// opposite signs. Roller plates clamp nothing and report the wall force alone.
+double CompressionRun::plate_force_z(std::size_t wall, const std::vector<std::int32_t>& plate_spheres) const {
+  double force = system_->wall_force(wall).z;
+  for (std::int32_t k : plate_spheres) force += system_->particles().force[k].z;
+  return force;
+}
+
+// A contact between spheres without an initial bond is pore-closing when the shortest path between them
+// through the initial bond graph exceeds pore_closing_ratio x their centre distance: in a voxel sphere model
+// the first new contacts are mostly neighbours within one grain whose gap was just above bond_gap, joined
+// through a sphere or two (path ~ distance); two faces of a pore meet through a long detour or not at all.
+// Only pairs new since the last check are searched, each once, so the cost is one scan of contacts() per
+// row and a local search per new pair.
+void CompressionRun::classify_new_contacts() {
+  const DemSystem& s = *system_;
+  std::vector<PairKey> fresh;
+  for (const Contact& c : s.contacts())
+    if (c.active && !std::binary_search(contacts_seen_.begin(), contacts_seen_.end(), c.pair)) fresh.push_back(c.pair);
+  if (fresh.empty()) return;
+  std::sort(fresh.begin(), fresh.end());
+  const double ratio = request_.params.compression.pore_closing_ratio;
+  for (const PairKey& pair : fresh) {
+    const double distance = norm(s.branch(pair));
+    const double limit = ratio * distance;
+    const bool closing = !(initial_bonds_.shortest_path(pair, limit) <= limit);
+    const ContactEvent event{s.step_count(), strain(), pair, contact_point(s, pair), distance, closing};
+    if (!first_contact_) first_contact_ = event;
+    if (closing && !first_pore_closing_) first_pore_closing_ = event;
+    pore_closing_contacts_ += closing;
+  }
+  std::vector<PairKey> seen;
+  seen.reserve(contacts_seen_.size() + fresh.size());
+  std::merge(contacts_seen_.begin(), contacts_seen_.end(), fresh.begin(), fresh.end(), std::back_inserter(seen));
+  contacts_seen_.swap(seen);
+}
+
 double CompressionRun::strain() const { return (top_wall_start_ - system_->walls()[top_wall_].point.z) / height_; }
 
 void CompressionRun::update_control_displacements(std::vector<Vec3>& out) const {
@@ -213,13 +322,14 @@ void CompressionRun::update_control_displacements(std::vector<Vec3>& out) const 
 }
 
 void CompressionRun::record_row() {
+  classify_new_contacts();
   const DemSystem& s = *system_;
   StressStrainRow row;
   row.step = s.step_count();
   row.time = s.time();
   row.strain = strain();
-  row.top_force_z = s.wall_force(top_wall_).z;
-  row.bottom_force_z = s.wall_force(bottom_wall_).z;
+  row.top_force_z = plate_force_z(top_wall_, top_plate_spheres_);
+  row.bottom_force_z = plate_force_z(bottom_wall_, bottom_plate_spheres_);
   row.stress_zz = 0.5 * (row.top_force_z - row.bottom_force_z) / area_;
   row.kinetic_energy = s.kinetic_energy();
   row.elastic_energy = s.elastic_energy();
@@ -229,6 +339,7 @@ void CompressionRun::record_row() {
   row.bonds_intact = static_cast<std::int64_t>(counts.bonds_intact);
   row.bonds_broken = static_cast<std::int64_t>(counts.bonds_broken);
   row.contacts = static_cast<std::int64_t>(counts.contacts);
+  row.pore_closing_contacts = pore_closing_contacts_;
   rows_.push_back(row);
 }
 
@@ -257,6 +368,7 @@ bool CompressionRun::run(std::int64_t max_steps) {
   for (std::int64_t done = 0; !finished_ && (max_steps < 0 || done < max_steps); ++done) {
     const double t_mid = system_->time() + 0.5 * system_->time_step();
     top.velocity = {0, 0, -loading_velocity_ * std::min(1.0, t_mid / ramp_time_)};
+    for (std::int32_t k : top_plate_spheres_) system_->prescribe_velocity(k, top.velocity);
     const double previous_strain = strain();
     update_control_displacements(previous_displacements_);
     system_->step();
@@ -332,6 +444,10 @@ void CompressionRun::save_checkpoint(const std::string& path) const {
       binary::write_string(out, name);
     }
     binary::write_value(out, next_record_);
+    binary::write_vector(out, contacts_seen_);
+    write_event(out, first_contact_);
+    write_event(out, first_pore_closing_);
+    binary::write_value(out, pore_closing_contacts_);
     binary::write_value(out, static_cast<std::uint8_t>(finished_));
     binary::write_value(out, wall_seconds_);
     if (!out) throw InputError(fmt::format("cannot write checkpoint {}", path));
@@ -360,6 +476,10 @@ void CompressionRun::restore(const std::string& path) {
       frames_.emplace_back(label, binary::read_string(in));
     }
     binary::read_value(in, next_record_);
+    binary::read_vector(in, contacts_seen_);
+    first_contact_ = read_event(in);
+    first_pore_closing_ = read_event(in);
+    binary::read_value(in, pore_closing_contacts_);
     std::uint8_t finished = 0;
     binary::read_value(in, finished);
     finished_ = finished != 0;
@@ -408,6 +528,16 @@ nlohmann::json CompressionRun::summary() const {
   j["quasi_static_index"] = {{"max_in_modulus_window", worst},
                              {"final", last.elastic_energy > 0 ? last.kinetic_energy / last.elastic_energy : 0.0}};
   j["bonds_broken"] = last.bonds_broken;
+  j["plate_spheres"] = {{"bottom", bottom_plate_spheres_.size()}, {"top", top_plate_spheres_.size()}};
+  // Contact onset, checked at every row of stress_strain.csv: the first contact between spheres without an
+  // initial bond, and the first that closes a pore (classify_new_contacts).
+  j["first_contact_strain"] = first_contact_ ? nlohmann::json(first_contact_->strain) : nlohmann::json(nullptr);
+  j["first_contact"] = event_json(first_contact_);
+  j["pore_closing_contact_strain"] =
+      first_pore_closing_ ? nlohmann::json(first_pore_closing_->strain) : nlohmann::json(nullptr);
+  j["pore_closing_contact"] = event_json(first_pore_closing_);
+  j["contacts_formed"] = contacts_seen_.size();
+  j["pore_closing_contacts"] = pore_closing_contacts_;
   j["breaks"] = s.breaks().size();
   j["wall_s"] = wall_seconds_;
   if (!restarted_from_.empty()) j["restarted_from"] = restarted_from_;
@@ -426,11 +556,11 @@ void CompressionRun::write_outputs() const {
   {
     std::ofstream out = open(dir + "/stress_strain.csv");
     out << "step,time,strain,stress_zz,top_force_z,bottom_force_z,kinetic_energy,elastic_energy,bonds_intact,"
-           "bonds_broken,contacts\n";
+           "bonds_broken,contacts,pore_closing_contacts\n";
     for (const StressStrainRow& r : rows_)
-      out << fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", r.step, r.time, r.strain, r.stress_zz, r.top_force_z,
+      out << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", r.step, r.time, r.strain, r.stress_zz, r.top_force_z,
                          r.bottom_force_z, r.kinetic_energy, r.elastic_energy, r.bonds_intact, r.bonds_broken,
-                         r.contacts);
+                         r.contacts, r.pore_closing_contacts);
   }
   {
     std::ofstream out = open(dir + "/points.csv");

@@ -125,6 +125,7 @@ const std::vector<Key>& keys() {
     // Bodies, integration, neighbour search.
     k.push_back(number_key("density", one([](DemParameters& p) -> double& { return p.engine.density; })));
     k.push_back(number_key("mass_scale", one([](DemParameters& p) -> double& { return p.engine.mass_scale; })));
+    k.push_back(number_key("min_mass_radius", one([](DemParameters& p) -> double& { return p.engine.min_mass_radius; })));
     k.push_back(number_key("local_damping", one([](DemParameters& p) -> double& { return p.engine.local_damping; })));
     k.push_back(choice_key<StiffnessLength>(
         "stiffness_length",
@@ -141,6 +142,8 @@ const std::vector<Key>& keys() {
          {"walls", LateralBoundary::kWalls},
          {"periodic", LateralBoundary::kPeriodic}},
         [](DemParameters& p) -> LateralBoundary& { return p.compression.lateral_boundary; }));
+    k.push_back(choice_key<Plates>("plates", {{"roller", Plates::kRoller}, {"clamped", Plates::kClamped}},
+                                   [](DemParameters& p) -> Plates& { return p.compression.plates; }));
     k.push_back(number_key("loading_velocity",
                            one([](DemParameters& p) -> double& { return p.compression.loading_velocity; })));
     k.push_back(number_key("loading_transit_times",
@@ -159,6 +162,8 @@ const std::vector<Key>& keys() {
                    p.compression.stress_rows = static_cast<int>(*v);
                  },
                  [](const DemParameters& p) { return Json(p.compression.stress_rows); }});
+    k.push_back(number_key("pore_closing_ratio",
+                           one([](DemParameters& p) -> double& { return p.compression.pore_closing_ratio; })));
     return k;
   }();
   return all;
@@ -190,6 +195,7 @@ void EngineParams::validate() const {
   require_non_negative("contact_reference_gap", contact_reference_gap);
   require_positive("density", density);
   require_positive("mass_scale", mass_scale);
+  require_non_negative("min_mass_radius", min_mass_radius);
   require_non_negative("local_damping", local_damping);
   if (local_damping >= 1.0) throw InputError("local_damping must be below 1");
   require_non_negative("time_step", time_step);
@@ -209,6 +215,10 @@ void CompressionParams::validate() const {
     throw InputError(fmt::format("walls overlap: top_wall {} is not above bottom_wall {}", top_wall, bottom_wall));
   if (!std::isnan(modulus_strain_from) && !std::isnan(modulus_strain_to) && !(modulus_strain_to > modulus_strain_from))
     throw InputError("modulus_strain_to must be greater than modulus_strain_from");
+  // A bond path is never shorter than the centre distance (triangle inequality): a ratio of 1 or less would
+  // call every new contact pore-closing.
+  if (!(pore_closing_ratio > 1.0) || !std::isfinite(pore_closing_ratio))
+    throw InputError(fmt::format("pore_closing_ratio must be a finite number above 1, got {}", pore_closing_ratio));
 }
 
 void set_parameter(DemParameters& params, const std::string& key, const std::string& value_text) {

@@ -14,7 +14,6 @@
 namespace demfem::dem {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 /// Below this many spheres the step runs on one thread: a parallel region costs more than it saves, and on
 /// a loaded machine waiting for a descheduled thread can cost milliseconds.
 constexpr std::int64_t kParallelThreshold = 4096;
@@ -49,20 +48,36 @@ inline __attribute__((always_inline)) PairGeometry pair_geometry(const Particles
 
 /// Branch vectors, centre distances and their inverses of a run of pairs, computed ahead of the force laws:
 /// the square roots and divisions of consecutive pairs are independent, so they overlap (or vectorise)
-/// instead of heading each pair's dependency chain.
+/// instead of heading each pair's dependency chain. Entry t belongs to interaction first + t.
 constexpr int kPairBatch = 16;
+/// How many piece-2 loads ahead the gather of pass 2 prefetches.
+constexpr std::int32_t kGatherLookahead = 8;
 struct PairBatch {
   Vec3 branch[kPairBatch];
   double distance2[kPairBatch], distance[kPairBatch], inverse[kPairBatch];
+  std::int32_t first = 0;
+  int count = 0;
 
+  /// Starts over at interaction `begin`. Constructing a batch zeroes its arrays, so each thread builds one
+  /// and restarts it for every run of interactions.
+  void start(std::int32_t begin) {
+    first = begin;
+    count = 0;
+  }
+
+  /// Measures the next run of interactions before `end` (key_of(e) names the pair of interaction e); false
+  /// when none is left.
   template <class KeyOf>
-  void measure(const DemSystem& system, int count, KeyOf key_of) {
+  bool next(const DemSystem& system, std::int32_t end, KeyOf key_of) {
+    first += count;
+    count = std::min(kPairBatch, end - first);
     for (int t = 0; t < count; ++t) {
-      branch[t] = system.branch(key_of(t));
+      branch[t] = system.branch(key_of(first + t));
       distance2[t] = norm2(branch[t]);
     }
     for (int t = 0; t < count; ++t) distance[t] = std::sqrt(distance2[t]);
     for (int t = 0; t < count; ++t) inverse[t] = 1.0 / distance[t];
+    return count > 0;
   }
 };
 
@@ -114,9 +129,10 @@ DemSystem::DemSystem(const EngineParams& params, const std::vector<Sphere>& sphe
       throw InputError(fmt::format("sphere {} has radius {}, not positive", k, s.r));
     p.position[k] = {s.x, s.y, s.z};
     p.radius.push_back(s.r);
-    const double mass = params_.mass_scale * params_.density * 4.0 / 3.0 * kPi * s.r * s.r * s.r;
+    const double mass_radius = std::max(s.r, params_.min_mass_radius);  // density scaling (parameters.hpp)
+    const double mass = params_.mass_scale * params_.density * 4.0 / 3.0 * kPi * mass_radius * mass_radius * mass_radius;
     p.mass.push_back(mass);
-    p.inertia.push_back(0.4 * mass * s.r * s.r);
+    p.inertia.push_back(0.4 * mass * mass_radius * mass_radius);
     p.inv_mass.push_back(1.0 / mass);
     p.inv_inertia.push_back(1.0 / p.inertia.back());
   }
@@ -397,15 +413,14 @@ void DemSystem::compute_forces(double increment_dt) {
   {
     // Pass 1: each sphere computes the interactions it owns as piece 1, keeps its own share and leaves
     // piece 2's share in second_loads_.
+    PairBatch batch;
 #pragma omp for schedule(static)
     for (std::int64_t k = 0; k < n_i; ++k) {
       Vec3 own_force, own_torque;
-      PairBatch batch;
-      for (std::int32_t first = bond_offsets_[k]; first < bond_offsets_[k + 1]; first += kPairBatch) {
-        const int count = std::min(kPairBatch, bond_offsets_[k + 1] - first);
-        batch.measure(*this, count, [&](int u) { return bonds_[first + u].pair; });
-        for (int t = 0; t < count; ++t) {
-          const std::int32_t b = first + t;
+      const auto bond_pair = [&](std::int32_t b) { return bonds_[b].pair; };
+      for (batch.start(bond_offsets_[k]); batch.next(*this, bond_offsets_[k + 1], bond_pair);) {
+        for (int t = 0; t < batch.count; ++t) {
+          const std::int32_t b = batch.first + t;
           Bond& bond = bonds_[b];
           const PairGeometry g = pair_geometry(p, bond.pair.i, bond.pair.j, batch.branch[t], batch.distance[t],
                                                batch.inverse[t], bond.normal, increment_dt);
@@ -438,11 +453,10 @@ void DemSystem::compute_forces(double increment_dt) {
           second_loads_[b] = {force, moment - g.arm_second * lever};
         }
       }
-      for (std::int32_t first = contact_offsets_[k]; first < contact_offsets_[k + 1]; first += kPairBatch) {
-        const int count = std::min(kPairBatch, contact_offsets_[k + 1] - first);
-        batch.measure(*this, count, [&](int u) { return contacts_[first + u].pair; });
-        for (int t = 0; t < count; ++t) {
-          const std::int32_t c = first + t;
+      const auto contact_pair = [&](std::int32_t c) { return contacts_[c].pair; };
+      for (batch.start(contact_offsets_[k]); batch.next(*this, contact_offsets_[k + 1], contact_pair);) {
+        for (int t = 0; t < batch.count; ++t) {
+          const std::int32_t c = batch.first + t;
           Contact& contact = contacts_[c];
           const PairKey& key = contact.pair;
           PieceLoad& second = second_loads_[nb + c];
@@ -499,10 +513,13 @@ void DemSystem::compute_forces(double increment_dt) {
       p.torque[k] = own_torque;
     }
     // Pass 2: each sphere adds what it receives as piece 2, in increasing interaction index.
+    const std::int32_t last_entry = std::max<std::int32_t>(0, second_offsets_[n_i] - 1);
 #pragma omp for schedule(static)
     for (std::int64_t k = 0; k < n_i; ++k) {
       Vec3 f = p.force[k], t = p.torque[k];
       for (std::int32_t e = second_offsets_[k]; e < second_offsets_[k + 1]; ++e) {
+        // The loads lie wherever their owners' interactions are: fetch ahead so that the misses overlap.
+        __builtin_prefetch(&second_loads_[second_entries_[std::min(e + kGatherLookahead, last_entry)]]);
         const PieceLoad& load = second_loads_[second_entries_[e]];
         f += load.force;
         t += load.torque;

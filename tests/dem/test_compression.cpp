@@ -1,16 +1,19 @@
-// The quasi-static compression driver: closed-form modulus of a bonded simple-cubic block, control-point
-// motion, bit-identical restart, thread-count independence.
+// The quasi-static compression driver: closed-form modulus of a bonded simple-cubic block, roller and
+// clamped plates, control-point motion, contact onset and pore closing, bit-identical restart,
+// thread-count independence.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <string>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
 #include "demfem/common/error.hpp"
+#include "demfem/dem/bond_graph.hpp"
 #include "demfem/dem/compression.hpp"
 #include "demfem/dem/peer_scene.hpp"
 
@@ -32,6 +35,13 @@ std::vector<Sphere> cubic_block(int nx, int ny, int nz, double jitter = 0.0) {
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i)
         spheres.push_back({i + 0.5 + jitter * next(), j + 0.5 + jitter * next(), k + 0.5 + jitter * next(), 0.5});
+  return spheres;
+}
+
+/// Spheres of radius `radius` on the unit lattice nx x ny x nz (radius 0.71 bonds the face diagonals too).
+std::vector<Sphere> lattice(int nx, int ny, int nz, double radius) {
+  std::vector<Sphere> spheres = cubic_block(nx, ny, nz);
+  for (Sphere& s : spheres) s.r = radius;
   return spheres;
 }
 
@@ -111,37 +121,232 @@ TEST(DemCompression, RecordsPointsAtTheRequestedStrains) {
   EXPECT_NEAR(run.point_records()[5].displacement.z, -travel / 7, 0.02 * travel / 7);
 }
 
+TEST(DemCompression, ClampedPlatesCarryTheirSpheresRigidly) {
+  // The first and last layers of the block move with the plates: no lateral motion, no rotation, the
+  // plate's travel exactly. The wall contacts leave the load path, so the block is the nz - 1 bonded
+  // contacts of each column alone: E = k_c H / (nz - 1), stiffer than the roller value with its two wall
+  // springs per column (BondedCubicBlockMatchesItsSpringChains).
+  const int nz = 8;
+  CompressionRequest request = block_request(cubic_block(4, 4, nz), 0.01);
+  request.params.compression.plates = Plates::kClamped;
+  CompressionRun run(request);
+  ASSERT_EQ(run.bottom_plate_spheres().size(), 16u);
+  ASSERT_EQ(run.top_plate_spheres().size(), 16u);
+  ASSERT_TRUE(run.run());
+  const Particles& p = run.system().particles();
+  const double travel = run.strain() * run.sample_height();
+  for (const std::int32_t k : run.bottom_plate_spheres()) {
+    const Vec3 u = p.position[k] - p.initial_position[k];
+    EXPECT_EQ(u.x, 0.0);
+    EXPECT_EQ(u.y, 0.0);
+    EXPECT_EQ(u.z, 0.0);
+    EXPECT_EQ(norm(p.rotation[k]), 0.0);
+  }
+  for (const std::int32_t k : run.top_plate_spheres()) {
+    const Vec3 u = p.position[k] - p.initial_position[k];
+    EXPECT_EQ(u.x, 0.0);
+    EXPECT_EQ(u.y, 0.0);
+    EXPECT_NEAR(u.z, -travel, 1e-12);
+    EXPECT_EQ(norm(p.rotation[k]), 0.0);
+  }
+  const EngineParams& e = request.params.engine;
+  const double chain_k = (e.bond.young_modulus + e.bonded_linear.young_modulus) * kPi * 0.25;
+  const double expected = chain_k * nz / (nz - 1);
+  EXPECT_NEAR(two_point_modulus(run.rows(), 0.0025, 0.0075), expected, 0.01 * expected);
+  EXPECT_EQ(run.summary()["plate_spheres"]["top"], 16);
+}
+
+/// Modulus of an n x n x n lattice block between its end layers: stress over the strain of the distance
+/// between the mean heights of the first and the last layer, from two recorded strains. It leaves out the
+/// roller plates' wall springs, so roller and clamped plates differ only by what holding the end layers
+/// (no lateral motion, no rotation, one height per layer) does to the block.
+double between_layers_modulus(Plates plates, int n, double radius) {
+  CompressionRequest request = block_request(lattice(n, n, n, radius), 0.01);
+  request.params.compression.plates = plates;
+  const int layer = n * n;
+  for (int k = 0; k < layer * n; ++k)
+    if (k < layer || k >= layer * (n - 1)) {
+      const Sphere& s = request.spheres[k];
+      request.control_points.push_back({s.x, s.y, s.z});
+    }
+  CompressionRun run(request);
+  EXPECT_TRUE(run.run());
+  const std::vector<double>& at = request.record_strains;
+  double gap_strain[2] = {};  // at the two record strains: (mean u_z of the first layer - of the last) / (n - 1)
+  for (const PointRecord& r : run.point_records())
+    for (int s = 0; s < 2; ++s)
+      if (r.strain == at[s]) gap_strain[s] += (r.point < layer ? 1.0 : -1.0) * r.displacement.z / (layer * (n - 1));
+  return two_point_modulus(run.rows(), at[0], at[1]) * (at[1] - at[0]) / (gap_strain[1] - gap_strain[0]);
+}
+
+TEST(DemCompression, ClampedPlatesStiffenABlockOnlyThroughWhatTheyHold) {
+  // Holding the end layers adds constraints to the roller problem, so at the same end-layer distance the
+  // clamped block carries at least the roller stress. A simple-cubic block (radius 0.5: bonds along the
+  // edges only) has no Poisson effect and no rotation under uniaxial load, so the constraints do nothing;
+  // bonding the face diagonals too (radius 0.71) couples lateral motion and rotation to the axial load.
+  const double cubic_roller = between_layers_modulus(Plates::kRoller, 4, 0.5);
+  const double cubic_clamped = between_layers_modulus(Plates::kClamped, 4, 0.5);
+  EXPECT_NEAR(cubic_clamped / cubic_roller, 1.0, 1e-3);  // both k_c of a column, to the loading-rate error
+  const double diagonal_roller = between_layers_modulus(Plates::kRoller, 4, 0.71);
+  const double diagonal_clamped = between_layers_modulus(Plates::kClamped, 4, 0.71);
+  EXPECT_GT(diagonal_clamped / diagonal_roller, 1.02);  // measured 1.063
+}
+
+TEST(DemCompression, ClampedPlatesNeedSpheresOnBothPlates) {
+  CompressionRequest request = block_request(cubic_block(2, 2, 4), 0.01);
+  request.params.compression.plates = Plates::kClamped;
+  request.params.compression.bottom_wall = -0.5;  // 0.5 below the lowest sphere
+  EXPECT_THROW(
+      {
+        try {
+          CompressionRun run(request);
+        } catch (const InputError& e) {
+          EXPECT_NE(std::string(e.what()).find("no sphere touches the bottom plate"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      InputError);
+  request.params.compression.bottom_wall = 0.0;  // touching: z - r = 0 exactly, as in a voxel sphere model
+  EXPECT_NO_THROW(CompressionRun{request});
+  request.spheres = cubic_block(2, 2, 1);  // one layer: every sphere touches both plates
+  request.params.compression.bottom_wall = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(CompressionRun{request}, InputError);
+}
+
+TEST(DemBondGraph, ShortestPathFollowsTheInitialBonds) {
+  // A U of touching unit spheres: 0-1-2 along x at z = 0, then up at both ends; the tips 4 and 6 are 2
+  // apart but 6 apart along the bonds. Sphere 7 is alone.
+  const std::vector<Sphere> spheres = {{0, 0, 0, 0.5}, {1, 0, 0, 0.5}, {2, 0, 0, 0.5}, {0, 0, 1, 0.5},
+                                       {0, 0, 2, 0.5}, {2, 0, 1, 0.5}, {2, 0, 2, 0.5}, {5, 0, 2, 0.5}};
+  DemSystem system(EngineParams{}, spheres);
+  system.bond_initial_contacts();
+  ASSERT_EQ(system.bonds().size(), 6u);
+  const BondGraph graph(system);
+  const PairKey tips{4, 6, 0, 0};
+  EXPECT_DOUBLE_EQ(graph.shortest_path(tips, 100.0), 6.0);
+  EXPECT_TRUE(std::isinf(graph.shortest_path(tips, 5.9)));            // the search stops at the limit
+  EXPECT_TRUE(std::isinf(graph.shortest_path({4, 7, 0, 0}, 100.0)));  // not connected
+  EXPECT_DOUBLE_EQ(graph.shortest_path({0, 2, 0, 0}, 100.0), 2.0);
+}
+
+TEST(DemBondGraph, PathsKeepTrackOfThePeriodicImage) {
+  // A ring: six touching spheres along x, periodic over [0, 6), so sphere 5 is bonded to sphere 0 across
+  // the boundary (key shift -1). Sphere 5 next to sphere 0 is one bond away; the image of sphere 5 in the
+  // same cell is five bonds away along the chain.
+  std::vector<Sphere> spheres;
+  for (int k = 0; k < 6; ++k) spheres.push_back({k + 0.5, 0.5, 0.5, 0.5});
+  Periodicity periodic_x;
+  periodic_x.periodic[0] = true;
+  periodic_x.length[0] = 6.0;
+  DemSystem system(EngineParams{}, spheres, periodic_x);
+  system.bond_initial_contacts();
+  ASSERT_EQ(system.bonds().size(), 6u);
+  const BondGraph graph(system);
+  EXPECT_DOUBLE_EQ(graph.shortest_path({0, 5, -1, 0}, 100.0), 1.0);
+  EXPECT_DOUBLE_EQ(graph.shortest_path({0, 5, 0, 0}, 100.0), 5.0);
+}
+
+/// Spheres of radius 0.5 at (x, 0.5, z).
+std::vector<Sphere> profile(const std::vector<std::pair<double, double>>& xz) {
+  std::vector<Sphere> spheres;
+  for (const auto& [x, z] : xz) spheres.push_back({x, 0.5, z, 0.5});
+  return spheres;
+}
+
+TEST(DemCompression, ContactAcrossAPoreIsPoreClosing) {
+  // A C of bonded spheres open to the right: bottom arm along z = 0.5, a column at x = 0.5, a top arm along
+  // z = 5.5 that the top plate pushes down, with a sphere hanging from its tip at (4.5, 4.5); a stub rising
+  // from the bottom arm ends 0.15 below it (sphere 17 at z = 3.35). The hanging tip and the stub meet once
+  // that gap has closed by 0.05; through the bonds they are 16.85 apart, against a centre distance of 1.15.
+  std::vector<std::pair<double, double>> xz;
+  for (int i = 0; i < 5; ++i) xz.emplace_back(i + 0.5, 0.5);               // 0-4: bottom arm
+  for (int k = 1; k < 6; ++k) xz.emplace_back(0.5, k + 0.5);               // 5-9: column and the top arm's first sphere
+  for (int i = 1; i < 5; ++i) xz.emplace_back(i + 0.5, 5.5);               // 10-13: top arm
+  xz.insert(xz.end(), {{4.5, 4.5}, {4.5, 1.5}, {4.5, 2.5}, {4.5, 3.35}});  // 14 hanging tip; 15-17 stub
+  CompressionRequest request = block_request(profile(xz), 0.03);
+  CompressionRun run(request);
+  ASSERT_TRUE(run.run());
+  ASSERT_TRUE(run.first_pore_closing_contact().has_value());
+  const ContactEvent& event = *run.first_pore_closing_contact();
+  EXPECT_EQ(event.pair.i, 14);
+  EXPECT_EQ(event.pair.j, 17);
+  EXPECT_TRUE(event.pore_closing);
+  EXPECT_NEAR(event.location.x, 4.5, 1e-3);
+  EXPECT_NEAR(event.location.z, 3.9, 0.05);  // middle of a gap of at most 0.1 above the stub top 3.85
+  for (const StressStrainRow& r : run.rows()) EXPECT_EQ(r.pore_closing_contacts, r.strain < event.strain ? 0 : 1);
+  EXPECT_LT(event.centre_distance, 1.1 + 1e-12);  // active at a gap of g_r = 0.1 or less
+  EXPECT_EQ(run.first_contact()->pair, event.pair);
+  EXPECT_EQ(run.rows().back().pore_closing_contacts, 1);
+  const nlohmann::json summary = run.summary();
+  EXPECT_EQ(summary["pore_closing_contact_strain"], event.strain);
+  EXPECT_EQ(summary["pore_closing_contact"]["spheres"], nlohmann::json({14, 17}));
+  EXPECT_EQ(summary["pore_closing_contacts"], 1);
+}
+
+TEST(DemCompression, ContactWithinOneGrainIsNotPoreClosing) {
+  // A straight column whose spheres 2 and 4 start 0.15 apart (unbonded) and are joined through the small
+  // sphere 3 between them, as neighbouring spheres of one solid in a voxel model: their contact follows a
+  // bond path as long as their distance.
+  std::vector<Sphere> spheres = profile({{0.5, 0.5}, {0.5, 1.5}, {0.5, 2.5}});
+  spheres.push_back({0.5, 0.5, 3.075, 0.3});
+  for (const Sphere& s : profile({{0.5, 3.65}, {0.5, 4.65}, {0.5, 5.65}})) spheres.push_back(s);
+  CompressionRequest request = block_request(spheres, 0.04);
+  CompressionRun run(request);
+  ASSERT_TRUE(run.run());
+  ASSERT_TRUE(run.first_contact().has_value());
+  EXPECT_EQ(run.first_contact()->pair, (PairKey{2, 4, 0, 0}));
+  EXPECT_FALSE(run.first_contact()->pore_closing);
+  EXPECT_FALSE(run.first_pore_closing_contact().has_value());
+  EXPECT_EQ(run.rows().back().pore_closing_contacts, 0);
+  const nlohmann::json summary = run.summary();
+  EXPECT_EQ(summary["first_contact_strain"], run.first_contact()->strain);
+  EXPECT_TRUE(summary["pore_closing_contact_strain"].is_null());
+}
+
 std::vector<double> flatten(const CompressionRun& run) {
   std::vector<double> values;
   for (const Vec3& x : run.system().particles().position) values.insert(values.end(), {x.x, x.y, x.z});
   for (const Vec3& w : run.system().particles().angular_velocity) values.insert(values.end(), {w.x, w.y, w.z});
-  for (const StressStrainRow& r : run.rows()) values.insert(values.end(), {r.time, r.stress_zz, r.kinetic_energy});
+  for (const StressStrainRow& r : run.rows())
+    values.insert(values.end(), {r.time, r.stress_zz, r.kinetic_energy, static_cast<double>(r.pore_closing_contacts)});
+  for (const auto* event : {&run.first_contact(), &run.first_pore_closing_contact()})
+    if (event->has_value()) values.insert(values.end(), {(*event)->strain, (*event)->location.x, (*event)->location.z});
   for (const PointRecord& p : run.point_records()) values.insert(values.end(), {p.displacement.x, p.displacement.z});
   return values;
 }
 
 TEST(DemCompression, RestartContinuesBitForBit) {
-  CompressionRequest request = block_request(cubic_block(4, 4, 6, 0.08), 0.02);
-  request.params.engine.bond_gap = 0.0;  // fewer bonds: contacts form and slide during loading
-  request.control_points = {{2, 2, 5}};
-  CompressionRun straight(request);
-  ASSERT_TRUE(straight.run());
+  for (const Plates plates : {Plates::kRoller, Plates::kClamped}) {
+    CompressionRequest request = block_request(cubic_block(4, 4, 6, 0.08), 0.02);
+    request.params.engine.bond_gap = 0.0;  // fewer bonds: contacts form and slide during loading
+    request.params.compression.plates = plates;
+    request.control_points = {{2, 2, 5}};
+    CompressionRun straight(request);
+    ASSERT_TRUE(straight.run());
+    ASSERT_TRUE(straight.first_pore_closing_contact().has_value());
+    // The checkpoint falls after the first new contacts and before the last ones.
+    const std::int64_t checkpoint_step = straight.system().step_count() / 3;
+    ASSERT_LT(straight.first_contact()->step, checkpoint_step);
+    ASSERT_LT(straight.rows()[straight.rows().size() / 3].pore_closing_contacts,
+              straight.rows().back().pore_closing_contacts);
 
-  const std::string path = (std::filesystem::temp_directory_path() / "demfem_restart_test.bin").string();
-  CompressionRun first(request);
-  ASSERT_FALSE(first.run(straight.system().step_count() / 3));
-  first.save_checkpoint(path);
-  CompressionRun resumed(request);
-  resumed.restore(path);
-  ASSERT_TRUE(resumed.run());
-  CompressionRequest other = request;
-  other.params.engine.density = 2000;
-  CompressionRun mismatched(other);
-  EXPECT_THROW(mismatched.restore(path), InputError);
-  std::filesystem::remove(path);
-  EXPECT_GT(straight.system().counts().contacts, 0u);
-  EXPECT_EQ(resumed.system().step_count(), straight.system().step_count());
-  EXPECT_EQ(flatten(resumed), flatten(straight));  // exact equality, not a tolerance
+    const std::string path = (std::filesystem::temp_directory_path() / "demfem_restart_test.bin").string();
+    CompressionRun first(request);
+    ASSERT_FALSE(first.run(checkpoint_step));
+    first.save_checkpoint(path);
+    CompressionRun resumed(request);
+    resumed.restore(path);
+    ASSERT_TRUE(resumed.run());
+    CompressionRequest other = request;
+    other.params.engine.density = 2000;
+    CompressionRun mismatched(other);
+    EXPECT_THROW(mismatched.restore(path), InputError);
+    std::filesystem::remove(path);
+    EXPECT_GT(straight.system().counts().contacts, 0u);
+    EXPECT_EQ(resumed.system().step_count(), straight.system().step_count());
+    EXPECT_EQ(flatten(resumed), flatten(straight));  // exact equality, not a tolerance
+    EXPECT_EQ(resumed.summary()["contacts_formed"], straight.summary()["contacts_formed"]);
+  }
 }
 
 #ifdef _OPENMP

@@ -100,6 +100,12 @@ TEST_F(DemInputs, CommandRunsAndWritesEveryOutput) {
   std::getline(csv, first);
   EXPECT_EQ(header, "point,strain,ux,uy,uz");
   EXPECT_EQ(first.rfind("0,0.005,", 0), 0u) << first;
+  std::ifstream stress(out / "stress_strain.csv");
+  std::getline(stress, header);
+  EXPECT_EQ(header,
+            "step,time,strain,stress_zz,top_force_z,bottom_force_z,kinetic_energy,elastic_energy,bonds_intact,"
+            "bonds_broken,contacts,pore_closing_contacts");
+  EXPECT_TRUE(run["pore_closing_contact_strain"].is_null());  // two bonded spheres form no new contact
 }
 
 TEST_F(DemInputs, CaseSuppliesParametersAndNamedControlPoints) {
@@ -140,6 +146,33 @@ TEST(DemParameters, LibraryRejectsBadValues) {
   set_parameter(q, "normal_damping_ratio", "0.25");
   EXPECT_EQ(q.engine.contact.normal_damping_ratio, 0.25);
   EXPECT_EQ(q.engine.bonded_linear.normal_damping_ratio, 0.25);
+}
+
+TEST_F(DemInputs, PlatesAndPoreClosingRatioComeFromTheCaseAndAreChecked) {
+  DemParameters defaults;
+  EXPECT_EQ(defaults.compression.plates, Plates::kRoller);
+  EXPECT_EQ(defaults.compression.pore_closing_ratio, 3.0);
+  DemParameters p;
+  load_case_parameters(p, write("case.toml", "[dem]\nplates = \"clamped\"\npore_closing_ratio = 5\n"));
+  EXPECT_EQ(p.compression.plates, Plates::kClamped);
+  EXPECT_EQ(p.compression.pore_closing_ratio, 5.0);
+  EXPECT_EQ(to_json(p)["plates"], "clamped");
+  EXPECT_EQ(to_json(p)["pore_closing_ratio"], 5.0);
+  set_parameter(p, "plates", "roller");  // a bare word, as --set plates=roller
+  EXPECT_EQ(p.compression.plates, Plates::kRoller);
+  EXPECT_THROW(set_parameter(p, "plates", "glued"), InputError);
+  for (const char* bad : {"1", "0.5", "-3", "nan", "inf"}) {
+    DemParameters q;
+    set_parameter(q, "pore_closing_ratio", bad);
+    EXPECT_THROW(q.compression.validate(), InputError) << bad;
+  }
+  DemParameters barely_above;
+  set_parameter(barely_above, "pore_closing_ratio", "1.001");
+  EXPECT_NO_THROW(barely_above.compression.validate());
+  std::string message;
+  EXPECT_EQ(demfem_dem(write("spheres.csv", kTwoSpheres) + " --strain-to 0.01 --set pore_closing_ratio=1", message),
+            kExitBadInput);
+  EXPECT_NE(message.find("pore_closing_ratio must be a finite number above 1"), std::string::npos) << message;
 }
 
 TEST(DemSystemInputs, RejectsNegativeRadiusAndWallsThatOverlap) {

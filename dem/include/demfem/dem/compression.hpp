@@ -1,14 +1,17 @@
 #pragma once
 // Quasi-static uniaxial compression between a fixed bottom wall and a top wall moving down (paper §2.1
-// and §3, DESIGN.md §4): loading rate from the wave transit time, stress from the wall forces over the
-// loaded area, Young's modulus by the paper's two-point formula, control-point motion, checkpoints.
+// and §3, DESIGN.md §4): roller or clamped plates, loading rate from the wave transit time, stress from the
+// plate forces over the loaded area, Young's modulus by the paper's two-point formula, control-point
+// motion, contact onset and pore closing, checkpoints.
 #include <cstdint>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "demfem/common/sphere_csv.hpp"
+#include "demfem/dem/bond_graph.hpp"
 #include "demfem/dem/parameters.hpp"
 #include "demfem/dem/system.hpp"
 
@@ -29,9 +32,23 @@ struct CompressionRequest {
 struct StressStrainRow {
   std::int64_t step = 0;
   double time = 0, strain = 0, stress_zz = 0;  ///< stress compression positive
-  double top_force_z = 0, bottom_force_z = 0;  ///< z-force the spheres exert on each wall
+  double top_force_z = 0, bottom_force_z = 0;  ///< z-force the sample exerts on each plate
   double kinetic_energy = 0, elastic_energy = 0;
   std::int64_t bonds_intact = 0, bonds_broken = 0, contacts = 0;
+  std::int64_t pore_closing_contacts = 0;  ///< pairs that have formed a pore-closing contact so far
+};
+
+/// A pair of spheres without an initial bond seen in contact for the first time (contacts are checked
+/// whenever a row of stress_strain.csv is recorded).
+struct ContactEvent {
+  std::int64_t step = 0;
+  double strain = 0;
+  PairKey pair;
+  Vec3 location;  ///< contact point: middle of the gap on the line of centres
+  double centre_distance = 0;
+  /// The shortest path between the two through the initial bond graph exceeds pore_closing_ratio x
+  /// centre_distance (or does not exist): the contact closes a pore rather than a gap within one grain.
+  bool pore_closing = false;
 };
 
 /// Displacement of one control point at one recorded strain.
@@ -83,10 +100,19 @@ class CompressionRun {
   double loading_velocity() const { return loading_velocity_; }
   double sample_height() const { return height_; }
   double loaded_area() const { return area_; }
-  /// Summary for run.json (parameters, time step, modulus, quasi-static index, counts, timing).
+  /// The first contact without an initial bond, and the first pore-closing one; empty until they form.
+  const std::optional<ContactEvent>& first_contact() const { return first_contact_; }
+  const std::optional<ContactEvent>& first_pore_closing_contact() const { return first_pore_closing_; }
+  /// Spheres held by the bottom and the top plate (clamped plates; empty for roller plates).
+  const std::vector<std::int32_t>& bottom_plate_spheres() const { return bottom_plate_spheres_; }
+  const std::vector<std::int32_t>& top_plate_spheres() const { return top_plate_spheres_; }
+  /// Summary for run.json (parameters, time step, modulus, quasi-static index, contact onset, counts, timing).
   nlohmann::json summary() const;
 
  private:
+  void clamp_plate_spheres(double bottom, double top);
+  double plate_force_z(std::size_t wall, const std::vector<std::int32_t>& plate_spheres) const;
+  void classify_new_contacts();
   void record_row();
   void record_strain_crossings(double previous_strain);
   void update_control_displacements(std::vector<Vec3>& out) const;
@@ -96,6 +122,8 @@ class CompressionRun {
   std::unique_ptr<DemSystem> system_;
   std::size_t bottom_wall_ = 0, top_wall_ = 1;
   std::vector<std::size_t> carriers_;
+  std::vector<std::int32_t> bottom_plate_spheres_, top_plate_spheres_;
+  BondGraph initial_bonds_;
   std::vector<double> record_strains_;
   double height_ = 0, area_ = 0, top_wall_start_ = 0;
   double loading_velocity_ = 0, ramp_time_ = 0, transit_time_ = 0;
@@ -106,6 +134,9 @@ class CompressionRun {
   std::vector<PointRecord> point_records_;
   std::vector<std::pair<double, std::string>> frames_;
   std::uint64_t next_record_ = 0;
+  std::vector<PairKey> contacts_seen_;  // every pair found in contact so far, sorted
+  std::optional<ContactEvent> first_contact_, first_pore_closing_;
+  std::int64_t pore_closing_contacts_ = 0;
   bool finished_ = false;
   // Not part of the result: timing and progress.
   double wall_seconds_ = 0;

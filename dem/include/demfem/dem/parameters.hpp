@@ -25,6 +25,10 @@ struct EngineParams {
   double contact_reference_gap = 0.1;  ///< g_r: a new or wall contact is active while its gap <= g_r
   double density = 2700;
   double mass_scale = 1.0;     ///< multiplies every mass and moment of inertia
+  /// Density scaling for quasi-static runs: a sphere smaller than this gets the mass and moment of inertia of
+  /// a sphere of this radius. The stable step grows with the lightest sphere (dt ~ r for k ~ r, m ~ r^3), the
+  /// equilibrium does not depend on masses; 0 = off. The quasi-static index tells whether the run stayed slow.
+  double min_mass_radius = 0.0;
   double local_damping = 0.0;  ///< alpha of Cundall's local damping (dem-model.md §1.6), off by default
   StiffnessLength stiffness_length = StiffnessLength::kCreationDistance;
   double time_step = 0.0;  ///< 0: safety * stable limit; otherwise refused above the limit
@@ -36,9 +40,14 @@ struct EngineParams {
 
 enum class LateralBoundary { kFree, kWalls, kPeriodic };
 
+/// How the loading plates hold the sample (DESIGN.md §5 boundary conditions): roller = frictionless walls;
+/// clamped = the spheres touching a plate at the start move rigidly with it (no sliding, no rotation).
+enum class Plates { kRoller, kClamped };
+
 /// Uniaxial compression driver (DESIGN.md §4).
 struct CompressionParams {
   LateralBoundary lateral_boundary = LateralBoundary::kFree;
+  Plates plates = Plates::kRoller;
   double loading_velocity = 0.0;        ///< top-wall speed; 0: from the wave transit time
   double loading_transit_times = 10.0;  ///< default loading reaches the target strain in this many transit times
   double bottom_wall = std::numeric_limits<double>::quiet_NaN();  ///< z of the bottom wall; NaN: below the spheres
@@ -46,6 +55,8 @@ struct CompressionParams {
   double modulus_strain_from = std::numeric_limits<double>::quiet_NaN();  ///< NaN: 0.25 x target strain
   double modulus_strain_to = std::numeric_limits<double>::quiet_NaN();    ///< NaN: 0.75 x target strain
   int stress_rows = 200;                                                  ///< rows of stress_strain.csv over the run
+  /// A new contact closes a pore when the bond path between its spheres exceeds this x their distance.
+  double pore_closing_ratio = 3.0;
 
   void validate() const;
 };
