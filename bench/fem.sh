@@ -5,16 +5,20 @@
 #   3. P2 on the coarsest mesh (the accurate reference, fem-meshing.md §8a);
 #   4. where python3-dolfinx is installed, the same mesh and boundary conditions in FEniCSx 0.5
 #      (bench/fem/dolfinx_elasticity.py): time ratio and largest displacement difference.
-# Usage: bench/fem.sh [BUILD_DIR] [OUT_DIR]   (env SIZES="3 2 1.5 1.2", P2_SIZES="3")
+# Usage: bench/fem.sh [BUILD_DIR] [OUT_DIR]   (env SIZES="3 2 1.5", P2_SIZES="3")
+#   LARGE=1 adds facet size 1.0: 1.8M tets, 1,039,296 P1 DoFs (issue 4: ~1M DoFs in <= 60 s on
+#   2 cores); `SIZES=1.0 P2_SIZES= bash bench/fem.sh` runs only that case.
 set -euo pipefail
+shopt -s nullglob
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/.." && pwd)"
 build="${1:-$root/build}"
 out="${2:-$root/results/bench-fem}"
 demfem="$build/apps/demfem"
 image="$root/cases/sandstone/berea_icl_100.raw"
-sizes="${SIZES:-3 2 1.5 1.2}"
-p2_sizes="${P2_SIZES:-3}"
+sizes="${SIZES:-3 2 1.5}"
+[ "${LARGE:-0}" = 1 ] && sizes="$sizes 1.0"
+p2_sizes="${P2_SIZES-3}"
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 mpirun=(mpirun --allow-run-as-root)
 [ -x "$demfem" ] || { echo "bench/fem.sh: $demfem not built" >&2; exit 2; }

@@ -7,6 +7,7 @@ find_package(MPI REQUIRED COMPONENTS CXX)
 add_library(demfem_fem
   src/elasticity.cpp
   src/grid.cpp
+  src/point_location.cpp
   src/output.cpp
   src/mpi.cpp
   src/cli.cpp

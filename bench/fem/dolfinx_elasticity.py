@@ -35,6 +35,12 @@ def main():
     msh, _, _ = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=3)
     gmsh.finalize()
     t_mesh = time.perf_counter() - t0
+    # dolfinx 0.5.2 on more than one rank gives a pinch vertex (one whose tets form two
+    # face-connected groups touching only there, common in non-manifold CGAL meshes) one copy per
+    # rank when the partition boundary passes through it: the mesh then has extra vertices and
+    # is cut at that pinch, a different problem (measured here: 2-3 extra vertices, E_eff off by
+    # 1e-5, displacements by up to 3e-4). Counted, so the comparison says when it does not hold.
+    split_vertices = msh.topology.index_map(0).size_global - ref["vertices"]
 
     E, nu, degree = ref["youngs_modulus"], ref["poisson_ratio"], ref["degree"]
     lo, hi = ref["box"]["lo"], ref["box"]["hi"]
@@ -139,16 +145,20 @@ def main():
         # x/y are compared as they are: both codes pin the same vertices, so no rigid mode differs.
         max_diff = np.abs(values - demfem_u).max() / scale
         st = ref["stage_s"]
-        demfem_time = st["assembly_s"] + st["solve_s"]
+        # The same work as dolfinx's timed part: DoFs and constraints, sparsity, assembly, solve.
+        demfem_time = sum(st.get(k, 0) for k in ("dofs_constraints_s", "sparsity_s", "assembly_s", "solve_s"))
         dolfinx_time = t_assembly + t_solve
         result = {"dofs": V.dofmap.index_map.size_global * 3, "iterations": ksp.getIterationNumber(), "E_eff": e_eff,
                   "E_eff_demfem": ref["E_eff"], "max_rel_displacement_difference": max_diff, "mesh_s": t_mesh,
-                  "assembly_s": t_assembly, "solve_s": t_solve, "ranks": comm.size}
+                  "assembly_s": t_assembly, "solve_s": t_solve, "ranks": comm.size, "split_vertices": split_vertices}
         with open(out_path, "w") as f:
             json.dump(result, f, indent=2)
         print(f"dolfinx {ref_path}: {result['dofs']} DoFs, {result['iterations']} its, E_eff {e_eff:.6g} "
               f"(demfem {ref['E_eff']:.6g}), assembly+solve {dolfinx_time:.2f} s vs demfem {demfem_time:.2f} s "
               f"(ratio demfem/dolfinx {demfem_time / dolfinx_time:.2f}), max displacement difference {max_diff:.2e} (relative)")
+        if split_vertices != 0:
+            print(f"  not the same problem: dolfinx 0.5.2 split {split_vertices} pinch vertices between its {comm.size} ranks "
+                  f"(a dolfinx bug on non-manifold meshes); compare displacements with its 1-rank run")
 
 
 if __name__ == "__main__":

@@ -24,8 +24,11 @@ def main():
         q = s["mesh"]["quality"]
         print(f"{fs:>5} {q['vertices']:>9} {q['tets']:>9} {q['min_dihedral_deg']:>8.2f} {q['mean_dihedral_deg']:>8.1f} "
               f"{s['mesh']['volume_ratio']:>9.4f} {q['top_area'] / 9040:>9.4f} {s['mesh']['wall_s']:>7.1f}")
-    print("\nFEM (roller-roller, strain 0.01, E_eff/E; stage wall seconds of rank 0; cpu = rank 0 CPU s)")
-    print(f"{'run':>16} {'DoFs':>9} {'its':>4} {'E_eff/E':>9} {'tria':>6} {'dofs':>6} {'assem':>6} {'solve':>6} {'total':>7} {'cpu':>7}")
+    print("\nFEM (roller-roller, strain 0.01, E_eff/E; stage wall seconds of rank 0: read = .msh read and cleanup,"
+          " tria = components, pins and the distributed triangulation, amg/cg = the two parts of solve;"
+          " total = the whole `demfem fem` command; cpu = rank 0 CPU s in the solver)")
+    print(f"{'run':>16} {'DoFs':>9} {'its':>4} {'E_eff/E':>9} {'read':>6} {'tria':>6} {'dofs':>6} {'spars':>6} {'assem':>6}"
+          f" {'amg':>6} {'cg':>6} {'total':>7} {'cpu':>7}")
     runs = [f"p1_fs{fs}_np{np}" for fs in sizes for np in (1, 2)] + [f"p2_fs{fs}_np2" for fs in p2_sizes]
     for run in runs:
         path = os.path.join(out, run, "fem.json")
@@ -34,8 +37,9 @@ def main():
         d = load(path)
         st = d["stage_s"]
         tria = st.get("triangulation_s", 0) + st.get("components_pins_s", 0)
-        print(f"{run:>16} {d['dofs']:>9} {d['iterations']:>4} {d['E_eff_over_E']:>9.5f} {tria:>6.1f} "
-              f"{st['dofs_constraints_s']:>6.1f} {st['assembly_s']:>6.1f} {st['solve_s']:>6.1f} {d['wall_s']:>7.1f} {d['cpu_s']:>7.1f}")
+        print(f"{run:>16} {d['dofs']:>9} {d['iterations']:>4} {d['E_eff_over_E']:>9.5f} {st['mesh_s']:>6.1f} {tria:>6.1f} "
+              f"{st['dofs_constraints_s']:>6.1f} {st['sparsity_s']:>6.1f} {st['assembly_s']:>6.1f} {st['solve_amg_setup_s']:>6.1f} "
+              f"{st['solve_cg_s']:>6.1f} {d['wall_s']:>7.1f} {d['cpu_s']:>7.1f}")
 
 
 if __name__ == "__main__":

@@ -20,13 +20,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <set>
 
 #include <fmt/format.h>
 
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
+#include "point_location.hpp"
 #include "system.hpp"
 
 namespace demfem::fem {
@@ -197,6 +197,7 @@ void check_problem(const Problem& p) {
 struct KspResult {
   int iterations = 0;
   double relative_residual = 0;
+  double setup_s = 0, solve_s = 0;  // preconditioner setup (the AMG hierarchy), then the iterations
 };
 
 // CG + GAMG (or MUMPS Cholesky) through raw PETSc: deal.II 9.4 has no GAMG wrapper, and GAMG
@@ -248,7 +249,12 @@ KspResult solve_with_petsc(PETScWrappers::MPI::SparseMatrix& matrix, PETScWrappe
       if (nsmooths >= 0) petsc_check(PCGAMGSetNSmooths(pc, nsmooths), "PCGAMGSetNSmooths");
     }
     petsc_check(KSPSetFromOptions(ksp), "KSPSetFromOptions");
+    const double t_setup = wall_seconds();
+    petsc_check(KSPSetUp(ksp), "KSPSetUp");
+    const double t_solve = wall_seconds();
+    result.setup_s = t_solve - t_setup;
     petsc_check(KSPSolve(ksp, rhs, solution), "KSPSolve");
+    result.solve_s = wall_seconds() - t_solve;
     KSPConvergedReason reason;
     petsc_check(KSPGetConvergedReason(ksp, &reason), "KSPGetConvergedReason");
     PetscInt iterations = 0;
@@ -271,59 +277,6 @@ KspResult solve_with_petsc(PETScWrappers::MPI::SparseMatrix& matrix, PETScWrappe
   }
   cleanup();
   return result;
-}
-
-struct LocatedPoint {
-  std::size_t tet;
-  std::array<double, 4> barycentric;
-};
-
-// The first tet (in mesh order) that contains p, with a relative tolerance for points on faces.
-std::optional<LocatedPoint> locate_point(const TetMesh& mesh, const std::array<double, 3>& p) {
-  for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
-    const auto& c = mesh.tets[t];
-    const auto& x0 = mesh.vertices[c[0]];
-    double m[3][3];
-    for (int col = 0; col < 3; ++col)
-      for (int row = 0; row < 3; ++row) m[row][col] = mesh.vertices[c[static_cast<std::size_t>(col) + 1]][row] - x0[row];
-    const double r[3] = {p[0] - x0[0], p[1] - x0[1], p[2] - x0[2]};
-    // Quick rejection by the bounding box of the tet.
-    bool outside = false;
-    for (int a = 0; a < 3 && !outside; ++a) {
-      const double lo = std::min({0.0, m[a][0], m[a][1], m[a][2]}), hi = std::max({0.0, m[a][0], m[a][1], m[a][2]});
-      const double slack = 1e-9 * (hi - lo);
-      outside = r[a] < lo - slack || r[a] > hi + slack;
-    }
-    if (outside) continue;
-    const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
-                       m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    // Cramer's rule for m * lambda = r.
-    const auto column_replaced = [&](int k) {
-      double a[3][3];
-      for (int row = 0; row < 3; ++row)
-        for (int col = 0; col < 3; ++col) a[row][col] = col == k ? r[row] : m[row][col];
-      return a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
-             a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
-    };
-    const double l1 = column_replaced(0) / det, l2 = column_replaced(1) / det, l3 = column_replaced(2) / det;
-    const double l0 = 1 - l1 - l2 - l3;
-    constexpr double kTolerance = -1e-10;
-    if (l0 >= kTolerance && l1 >= kTolerance && l2 >= kTolerance && l3 >= kTolerance) return LocatedPoint{t, {l0, l1, l2, l3}};
-  }
-  return std::nullopt;
-}
-
-std::array<double, 3> nearest_vertex(const TetMesh& mesh, const std::array<double, 3>& p) {
-  double best = std::numeric_limits<double>::infinity();
-  std::array<double, 3> nearest = p;
-  for (const auto& v : mesh.vertices) {
-    const double d2 = std::pow(v[0] - p[0], 2) + std::pow(v[1] - p[1], 2) + std::pow(v[2] - p[2], 2);
-    if (d2 < best) {
-      best = d2;
-      nearest = v;
-    }
-  }
-  return nearest;
 }
 
 }  // namespace
@@ -371,12 +324,11 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
   for (const Pin& pin : pins) result.pins.push_back({mesh.vertices[pin.vertex], pin.fix_x, true});
   stage("components_pins_s");
 
-  // parallel::shared: every rank holds the whole (serial) mesh, which builds faster than p:f:t
-  // for 2 ranks (fem-meshing.md §7); METIS partitions the cells. Artificial cells (neither owned
-  // nor ghost) let the DoF and boundary-value loops skip the other ranks' cells.
-  parallel::shared::Triangulation<3> tria(comm, Triangulation<3>::none, true,
-                                          parallel::shared::Triangulation<3>::partition_metis);
-  internal::build_triangulation(mesh, tria);
+  // Fully distributed: each rank builds only its part (plus ghosts) straight from the mesh that
+  // every rank holds. A parallel::shared triangulation (the whole mesh on every rank, then METIS)
+  // took 66 s at 1.2M tets on 2 ranks of the loaded machine, this 17 s in the same conditions.
+  parallel::fullydistributed::Triangulation<3> tria(comm);
+  const std::vector<std::size_t> global_vertex = internal::build_triangulation(mesh, tria);
   // deal.II 9.4 accepts inverted tets silently (fem-meshing.md §2); checked on all ranks together.
   unsigned inverted = 0;
   for (const auto& cell : tria.active_cell_iterators())
@@ -429,7 +381,7 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
     for (const auto& cell : dof.active_cell_iterators()) {
       if (!cell->is_locally_owned() && !cell->is_ghost()) continue;
       for (const unsigned v : cell->vertex_indices()) {
-        const unsigned index = cell->vertex_index(v);
+        const std::size_t index = global_vertex[cell->vertex_index(v)];
         for (unsigned component = 0; component < 2; ++component) {
           if (!(component == 0 ? pin_x[index] : pin_y[index])) continue;
           const auto d = cell->vertex_dof_index(v, component);
@@ -452,6 +404,7 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
   PETScWrappers::MPI::SparseMatrix matrix;
   matrix.reinit(owned, owned, dsp, comm);
   PETScWrappers::MPI::Vector rhs(owned, comm), solution(owned, comm);
+  stage("sparsity_s");
 
   const internal::Lame lame = internal::lame(problem.material);
   FEValues<3> fe_values(mapping, fe, quadrature, update_gradients | update_JxW_values);
@@ -487,6 +440,8 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
   const KspResult ksp = solve_with_petsc(matrix, rhs, solution, owned_coordinates, problem, comm);
   result.iterations = ksp.iterations;
   result.relative_residual = ksp.relative_residual;
+  result.stage_seconds["solve_amg_setup_s"] = ksp.setup_s;
+  result.stage_seconds["solve_cg_s"] = ksp.solve_s;
   constraints.distribute(solution);
   PETScWrappers::MPI::Vector displacement(owned, relevant, comm);
   displacement = solution;
@@ -515,48 +470,62 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
 
   // Control points by a cached exact search (fem-meshing.md §4: VectorTools::point_value without
   // a cache picks wrong cells on tets in 9.4.1; RemotePointEvaluation is correct but its reinit
-  // took 23 s at 1.2M cells here). Every rank holds the mesh, and deal.II keeps the cell order
-  // and vertex order of create_triangulation, so the containing tet and its barycentric
-  // coordinates give the deal.II cell and the reference point (MappingFE of degree 1 is affine).
-  // A point outside the mesh (in a pore) is evaluated at the nearest mesh vertex instead.
+  // took 23 s at 1.2M cells here). Every rank holds the mesh, a local cell's coarse cell id is its
+  // tet number, and deal.II keeps the vertex order of each cell, so the containing tet and its
+  // barycentric coordinates give the deal.II cell and the reference point (MappingFE of degree 1
+  // is affine). A point outside the mesh (in a pore) is evaluated at the nearest mesh vertex.
   if (!problem.points.empty()) {
-    std::vector<DoFHandler<3>::active_cell_iterator> cell_of_index(tria.n_active_cells());
-    for (const auto& cell : dof.active_cell_iterators()) cell_of_index[cell->active_cell_index()] = cell;
+    const internal::TetLocator locator(mesh);
+    std::vector<internal::LocatedPoint> located;
     for (const auto& p : problem.points) {
       PointDisplacement pd;
       pd.point = p;
-      auto located = locate_point(mesh, p);
-      if (!located) {
+      pd.evaluated_at = p;
+      auto found = locator.locate(p);
+      if (!found) {
         pd.inside = false;
-        pd.evaluated_at = nearest_vertex(mesh, p);
-        located = locate_point(mesh, pd.evaluated_at);
-        if (!located) throw RunError("fem: a mesh vertex could not be located in its own mesh");
-      } else {
-        pd.evaluated_at = p;
-      }
-      const auto& cell = cell_of_index[located->tet];
-      std::array<double, 3> u{0, 0, 0};
-      int order_matches = 1;
-      if (cell->is_locally_owned()) {
-        const Point<3> reference(located->barycentric[1], located->barycentric[2], located->barycentric[3]);
-        FEValues<3> at_point(mapping, fe, Quadrature<3>(std::vector<Point<3>>{reference}), update_values | update_quadrature_points);
-        at_point.reinit(cell);
-        const Point<3> mapped = at_point.quadrature_point(0);
-        order_matches = mapped.distance(Point<3>(pd.evaluated_at[0], pd.evaluated_at[1], pd.evaluated_at[2])) <= 1e-8 * result.height;
-        std::vector<Vector<double>> values(1, Vector<double>(3));
-        at_point.get_function_values(displacement, values);
-        u = {values[0][0], values[0][1], values[0][2]};
-      }
-      if (Utilities::MPI::min(order_matches, comm) == 0)
-        throw RunError("fem: deal.II's cell order differs from the mesh's (point evaluation would be wrong)");
-      // Exactly one rank owns the cell; the others contribute zeros.
-      u = {Utilities::MPI::sum(u[0], comm), Utilities::MPI::sum(u[1], comm), Utilities::MPI::sum(u[2], comm)};
-      for (double e : problem.strains) {
-        const double s = e / reference_strain;
-        pd.displacement.push_back({s * u[0], s * u[1], s * u[2]});
+        pd.evaluated_at = locator.nearest_vertex(p);
+        found = locator.locate(pd.evaluated_at);
+        if (!found) throw RunError("fem: a mesh vertex could not be located in its own mesh");
       }
       result.points.push_back(pd);
+      located.push_back(*found);
     }
+    // The owned deal.II cells of the located tets, in one pass over the owned cells.
+    std::vector<std::size_t> needed;
+    for (const auto& l : located) needed.push_back(l.tet);
+    std::sort(needed.begin(), needed.end());
+    needed.erase(std::unique(needed.begin(), needed.end()), needed.end());
+    std::vector<DoFHandler<3>::active_cell_iterator> owned_cell(needed.size(), dof.end());
+    for (const auto& cell : dof.active_cell_iterators()) {
+      if (!cell->is_locally_owned()) continue;
+      const auto it = std::lower_bound(needed.begin(), needed.end(), cell->id().get_coarse_cell_id());
+      if (it != needed.end() && *it == cell->id().get_coarse_cell_id()) owned_cell[static_cast<std::size_t>(it - needed.begin())] = cell;
+    }
+    // Exactly one rank owns each point's cell; the others contribute zeros to one sum at the end.
+    std::vector<double> u(3 * problem.points.size(), 0.0);
+    int order_matches = 1;
+    std::vector<Vector<double>> values(1, Vector<double>(3));
+    for (std::size_t i = 0; i < located.size(); ++i) {
+      const auto& cell = owned_cell[static_cast<std::size_t>(std::lower_bound(needed.begin(), needed.end(), located[i].tet) - needed.begin())];
+      if (cell == dof.end()) continue;
+      const auto& b = located[i].barycentric;
+      FEValues<3> at_point(mapping, fe, Quadrature<3>(std::vector<Point<3>>{Point<3>(b[1], b[2], b[3])}),
+                           update_values | update_quadrature_points);
+      at_point.reinit(cell);
+      const auto& x = result.points[i].evaluated_at;
+      order_matches = order_matches && at_point.quadrature_point(0).distance(Point<3>(x[0], x[1], x[2])) <= 1e-8 * result.height;
+      at_point.get_function_values(displacement, values);
+      for (unsigned c = 0; c < 3; ++c) u[3 * i + c] = values[0][c];
+    }
+    if (Utilities::MPI::min(order_matches, comm) == 0)
+      throw RunError("fem: deal.II's cell order differs from the mesh's (point evaluation would be wrong)");
+    Utilities::MPI::sum(u, comm, u);
+    for (std::size_t i = 0; i < result.points.size(); ++i)
+      for (double e : problem.strains) {
+        const double s = e / reference_strain;
+        result.points[i].displacement.push_back({s * u[3 * i], s * u[3 * i + 1], s * u[3 * i + 2]});
+      }
     stage("points_s");
   }
 

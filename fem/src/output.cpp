@@ -82,6 +82,11 @@ std::vector<std::string> write_fields(const SolvedFields& fields, const std::vec
     data_out.add_data_vector(scaled, names, DataOut<3>::type_dof_data, kinds);
     data_out.add_data_vector(*fields.displacement, postprocessor);
     data_out.build_patches(*fields.mapping, 1);
+    // zlib's fastest level: the frames of a validation run are written once and read once, and the default
+    // (best compression) made writing them the most expensive stage of `validate fcc`.
+    DataOutBase::VtkFlags flags;
+    flags.compression_level = DataOutBase::VtkFlags::best_speed;
+    data_out.set_flags(flags);
     const std::string name = fmt::format("fem_{:03d}.vtu", s);
     data_out.write_vtu_in_parallel(directory + "/" + name, comm);
     files.push_back(name);

@@ -2,7 +2,7 @@
 // Private to demfem_fem: the deal.II objects shared by the solver, grid and output translation
 // units (split so that each heavy deal.II TU compiles on its own; see fem/CMakeLists.txt).
 #include <deal.II/base/index_set.h>
-#include <deal.II/distributed/shared_tria.h>
+#include <deal.II/distributed/fully_distributed_tria.h>
 #include <deal.II/dofs/dof_handler.h>
 #include <deal.II/fe/fe_system.h>
 #include <deal.II/fe/mapping_fe.h>
@@ -15,8 +15,11 @@
 
 namespace demfem::fem::internal {
 
-/// TetMesh -> deal.II simplex triangulation with the mesh's boundary ids (TetMesh::boundary).
-void build_triangulation(const meshing::TetMesh& mesh, dealii::Triangulation<3>& tria);
+/// This rank's part of mesh (identical on every rank) as a fully distributed simplex
+/// triangulation with the mesh's boundary ids (TetMesh::boundary): a partition of the tets plus
+/// one layer of ghost cells. Cells keep the mesh's vertex order, and a cell's coarse cell id is
+/// its tet number in mesh. Returns the mesh vertex of each local vertex. Collective.
+std::vector<std::size_t> build_triangulation(const meshing::TetMesh& mesh, dealii::parallel::fullydistributed::Triangulation<3>& tria);
 
 /// Lamé parameters from E and nu.
 struct Lame {

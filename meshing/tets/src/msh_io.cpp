@@ -41,12 +41,13 @@ constexpr int kGmshTet = 4;
 
 }  // namespace
 
-void write_msh(const std::string& path, const TetMesh& mesh, double msh_version) {
+void write_msh(const std::string& path, const TetMesh& mesh, double msh_version, bool binary) {
   if (mesh.tets.empty()) throw InputError("write_msh: empty mesh");
   try {
     GmshSession session;
     gmsh::model::add("demfem");
     gmsh::option::setNumber("Mesh.MshFileVersion", msh_version);
+    gmsh::option::setNumber("Mesh.Binary", binary ? 1 : 0);
     const int volume = gmsh::model::addDiscreteEntity(3);
     std::vector<std::size_t> node_tags(mesh.vertices.size());
     std::vector<double> coords;

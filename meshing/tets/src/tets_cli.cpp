@@ -61,6 +61,7 @@ void add_tets_commands(CLI::App& app, int& exit_code) {
     std::string case_path, out, vtu, stats;
     ImageMeshOptions options;
     double msh_version = 4.1;
+    bool msh_ascii = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("mesh", "clean the solid and mesh it with CGAL Mesh_3 (tetrahedra, flat box faces)");
@@ -70,6 +71,7 @@ void add_tets_commands(CLI::App& app, int& exit_code) {
   cmd->add_option("--vtu", args->vtu, "also write the mesh for ParaView");
   cmd->add_option("--stats", args->stats, "mesh statistics JSON");
   cmd->add_option("--msh-version", args->msh_version, "MSH format version (4.1 or 2.2)")->capture_default_str();
+  cmd->add_flag("--msh-ascii", args->msh_ascii, "write ASCII .msh (for readers without binary support; 5x slower to read)");
   // Explicit options override the case file, so they are applied after it in the callback.
   struct Overrides {
     double facet_size = 0, facet_distance = 0, cell_size = 0, smoothing_sigma = 0;
@@ -98,7 +100,7 @@ void add_tets_commands(CLI::App& app, int& exit_code) {
     const CleanedSolid cleaned = clean_solid(image);
     ImageMeshReport report;
     const TetMesh mesh = mesh_image(cleaned.image, o, &report);
-    write_msh(args->out, mesh, args->msh_version);
+    write_msh(args->out, mesh, args->msh_version, !args->msh_ascii);
     if (!args->vtu.empty()) write_mesh_vtu(args->vtu, mesh);
     const auto& q = report.quality;
     std::cout << fmt::format(

@@ -94,8 +94,9 @@ nlohmann::json to_json(const MeshQuality& quality);
 
 /// gmsh .msh through the gmsh API (MSH 4.1 by default; 2.2 for older readers): one volume entity
 /// (physical group 1 "solid") and one surface entity and physical group per boundary id present
-/// (physical tag = id + 1, named by boundary_name).
-void write_msh(const std::string& path, const TetMesh& mesh, double msh_version = 4.1);
+/// (physical tag = id + 1, named by boundary_name). Binary by default: gmsh reads it about 5x
+/// faster than ASCII (4 s against 24 s at 1.8M tets), which dominated `demfem fem` on large meshes.
+void write_msh(const std::string& path, const TetMesh& mesh, double msh_version = 4.1, bool binary = true);
 /// Reads the linear tetrahedra (gmsh element type 4) of any .msh version gmsh reads, then
 /// finalize_mesh with keep_only_spanning_components as given (boundary ids are recomputed from
 /// the geometry, so a user mesh needs no physical groups). InputError on any failure.
