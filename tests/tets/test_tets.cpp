@@ -6,32 +6,18 @@
 #include <algorithm>
 #include <filesystem>
 
+#include <fmt/format.h>
+
 #include "demfem/common/error.hpp"
 #include "demfem/meshing/image.hpp"
 #include "demfem/meshing/image_mesher.hpp"
 #include "demfem/meshing/tet_mesh.hpp"
+#include "tet_mesh_builders.hpp"
 
 namespace demfem::meshing {
 namespace {
 
-// The unit cube [x0,x0+1]x[0,1]x[z0,z0+1] as the 6 Kuhn tets around its main diagonal; corners
-// that already exist in the mesh are reused, so cubes added side by side share faces.
-void add_cube(TetMesh& mesh, double x0, double z0) {
-  const auto v = [&mesh, x0, z0](int i, int j, int k) {
-    const std::array<double, 3> p{x0 + i, static_cast<double>(j), z0 + k};
-    const auto it = std::find(mesh.vertices.begin(), mesh.vertices.end(), p);
-    if (it != mesh.vertices.end()) return static_cast<std::size_t>(it - mesh.vertices.begin());
-    mesh.vertices.push_back(p);
-    return mesh.vertices.size() - 1;
-  };
-  const std::size_t a = v(0, 0, 0), g = v(1, 1, 1);
-  mesh.tets.push_back({a, v(1, 0, 0), v(1, 1, 0), g});
-  mesh.tets.push_back({a, v(1, 1, 0), v(0, 1, 0), g});
-  mesh.tets.push_back({a, v(0, 1, 0), v(0, 1, 1), g});
-  mesh.tets.push_back({a, v(0, 1, 1), v(0, 0, 1), g});
-  mesh.tets.push_back({a, v(0, 0, 1), v(1, 0, 1), g});
-  mesh.tets.push_back({a, v(1, 0, 1), v(1, 0, 0), g});
-}
+using testing::add_unit_cube;
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() / ("demfem_test_tets_" + name)).string();
@@ -39,7 +25,7 @@ std::string temp_path(const std::string& name) {
 
 TEST(TetMesh, FinalizeFixesOrientationAndClassifiesTheSixFaces) {
   TetMesh mesh;
-  add_cube(mesh, 0, 0);
+  add_unit_cube(mesh, {0, 0, 0});
   // Invert two of the six tets: finalize must repair them (deal.II would not, fem-meshing.md §2).
   std::swap(mesh.tets[1][0], mesh.tets[1][1]);
   std::swap(mesh.tets[4][2], mesh.tets[4][3]);
@@ -62,7 +48,7 @@ TEST(TetMesh, FinalizeFixesOrientationAndClassifiesTheSixFaces) {
 
 TEST(TetMesh, OutwardBoundaryTriangles) {
   TetMesh mesh;
-  add_cube(mesh, 0, 0);
+  add_unit_cube(mesh, {0, 0, 0});
   finalize_mesh(mesh);
   for (const auto& tri : mesh.boundary) {
     const auto& a = mesh.vertices[tri.vertices[0]];
@@ -77,10 +63,10 @@ TEST(TetMesh, OutwardBoundaryTriangles) {
 
 TEST(TetMesh, ComponentFilterKeepsOnlyWhatSpansTheLoadedPlanes) {
   TetMesh mesh;
-  add_cube(mesh, 0, 0);
-  add_cube(mesh, 0, 1);  // stacked: spans z = 0..2 with the first cube
-  add_cube(mesh, 3, 0);  // touches the bottom only
-  add_cube(mesh, 5, 0.5);  // floating
+  add_unit_cube(mesh, {0, 0, 0});
+  add_unit_cube(mesh, {0, 0, 1});  // stacked: spans z = 0..2 with the first cube
+  add_unit_cube(mesh, {3, 0, 0});  // touches the bottom only
+  add_unit_cube(mesh, {5, 0, 0.5});  // floating
   const MeshCleanup cleanup = finalize_mesh(mesh);
   EXPECT_EQ(cleanup.components, 3u);
   EXPECT_EQ(cleanup.removed_components, 2u);
@@ -96,8 +82,8 @@ TEST(TetMesh, ComponentFilterKeepsOnlyWhatSpansTheLoadedPlanes) {
 
 TEST(TetMesh, SharingOnlyAnEdgeDoesNotConnect) {
   TetMesh mesh;
-  add_cube(mesh, 0, 0);
-  add_cube(mesh, 1, 1);  // shares only the edge x = 1, z = 1 with the first cube
+  add_unit_cube(mesh, {0, 0, 0});
+  add_unit_cube(mesh, {1, 0, 1});  // shares only the edge x = 1, z = 1 with the first cube
   std::size_t count = 0;
   face_connected_components(mesh, count);
   EXPECT_EQ(count, 2u);
@@ -106,7 +92,7 @@ TEST(TetMesh, SharingOnlyAnEdgeDoesNotConnect) {
 
 TEST(TetMesh, DegenerateTetIsAnInputError) {
   TetMesh mesh;
-  add_cube(mesh, 0, 0);
+  add_unit_cube(mesh, {0, 0, 0});
   mesh.vertices.push_back({0.5, 0.5, 0.0});
   mesh.tets.push_back({0, 1, 2, mesh.vertices.size() - 1});  // four coplanar points
   EXPECT_THROW(finalize_mesh(mesh), InputError);
@@ -114,18 +100,19 @@ TEST(TetMesh, DegenerateTetIsAnInputError) {
 
 TEST(TetMesh, MshRoundTrip) {
   TetMesh mesh;
-  add_cube(mesh, 0, 0);
-  add_cube(mesh, 0, 1);
+  add_unit_cube(mesh, {0, 0, 0});
+  add_unit_cube(mesh, {0, 0, 1});
   finalize_mesh(mesh);
-  for (double version : {4.1, 2.2}) {
-    const std::string path = temp_path(version == 4.1 ? "round41.msh" : "round22.msh");
-    write_msh(path, mesh, version);
-    const TetMesh back = read_msh(path, FinalizeOptions{});
-    EXPECT_EQ(back.vertices, mesh.vertices);
-    EXPECT_EQ(back.tets, mesh.tets);
-    EXPECT_EQ(back.boundary.size(), mesh.boundary.size());
-    std::remove(path.c_str());
-  }
+  for (double version : {4.1, 2.2})
+    for (bool binary : {true, false}) {
+      const std::string path = temp_path(fmt::format("round{}{}.msh", version, binary ? "b" : "a"));
+      write_msh(path, mesh, version, binary);
+      const TetMesh back = read_msh(path, FinalizeOptions{});
+      EXPECT_EQ(back.vertices, mesh.vertices);
+      EXPECT_EQ(back.tets, mesh.tets);
+      EXPECT_EQ(back.boundary.size(), mesh.boundary.size());
+      std::remove(path.c_str());
+    }
   EXPECT_THROW(read_msh(temp_path("missing.msh"), FinalizeOptions{}), InputError);
 }
 
