@@ -46,6 +46,8 @@ int main(int argc, char** argv) {
     app.add_option("CASE", which, "fcc, bcc, sandstone (a name in the cases folder), a .toml file, all, or list")->required();
     app.add_option("--out", out, "output folder (default results/CASE)");
     app.add_flag("--quick", options.quick, "coarse models from the case's [quick] table (used by the tests)");
+    bool sweep = false;
+    app.add_flag("--sweep", sweep, "speed against accuracy: the DEM and FEM variants of the case's [sweep] -> sweep.csv, pareto.png");
     app.add_option("--set", options.overrides, "override a case value, e.g. --set spheres.eps=0.5 --set fem.degree=1");
     app.add_option("--threads", options.threads, "OpenMP threads (DEM, sphere model)");
     app.add_option("--cases-dir", cases_dir, "folder with the case files")->capture_default_str();
@@ -66,8 +68,8 @@ int main(int argc, char** argv) {
     int status = kExitOk;
     for (const std::string& name : todo) {
       options.case_path = case_file(cases_dir, name);
-      options.out_dir = out.empty() ? "results/" + fs::path(options.case_path).stem().string() : out;
-      status = std::max(status, validation::validate_case(options));
+      options.out_dir = out.empty() ? "results/" + fs::path(options.case_path).stem().string() + (sweep ? "-sweep" : "") : out;
+      status = std::max(status, sweep ? validation::validate_sweep(options) : validation::validate_case(options));
     }
     return status;
   });

@@ -36,7 +36,7 @@ def displacement_plot(out_dir, onset):
         ax.plot(strain, [float(r["fem_uz"]) for r in series], "k-", label="FEM")
         ax.plot(strain, [float(r["dem_uz"]) for r in series], "o", color="tab:red", ms=4, label="DEM")
         if onset is not None:
-            ax.axvline(onset, color="grey", ls="--", lw=0.8, label="DEM contact onset")
+            ax.axvline(onset, color="grey", ls="--", lw=0.8, label="DEM pore-closing contact")
         ax.set_title(pid)
         ax.set_xlabel("strain")
         ax.grid(alpha=0.3)

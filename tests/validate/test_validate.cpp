@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -86,25 +87,31 @@ TEST(Validate, ListNamesTheShippedCases) {
   for (const char* name : {"fcc", "bcc", "sandstone"}) EXPECT_NE(r.output.find(name), std::string::npos);
 }
 
-TEST(Validate, QuickFccStaysInsideItsMeasuredTolerance) {
-  const fs::path dir = scratch("fcc");
-  const Result r = run("fcc --quick --out " + dir.string());
+namespace {
+
+/// A quick case run end to end: exit 0, consistent outputs, every judged figure within its limit.
+void expect_quick_case_passes(const std::string& name) {
+  const fs::path dir = scratch(name);
+  const Result r = run(name + " --quick --out " + dir.string());
   EXPECT_EQ(r.status, 0) << r.output;
   expect_consistent_outputs(dir);
   const auto summary = demfem::read_json((dir / "summary.json").string());
-  ASSERT_TRUE(summary["pass"].is_boolean());
+  ASSERT_TRUE(summary["pass"].is_boolean()) << name << " has no quick tolerance";
   EXPECT_TRUE(summary["pass"].get<bool>());
-  EXPECT_EQ(summary["tolerances"]["rel_rms_uz"]["limit"].get<double>(), 0.15);
-  EXPECT_LE(summary["metrics"]["rel_rms_uz"].get<double>(), 0.15);
-  EXPECT_EQ(summary["case"], "fcc");
+  EXPECT_EQ(summary["case"], name);
+  for (const auto& [figure, judged] : summary["tolerances"].items())
+    EXPECT_LE(summary["metrics"][figure].get<double>(), judged["limit"].get<double>()) << name << " " << figure;
+  EXPECT_TRUE(summary["fem"]["discretisation_error"].contains("rel_rms_uz"));
+  EXPECT_TRUE(summary["fem"]["self_contact"].contains("strain"));
 }
 
-TEST(Validate, QuickBccRunsEndToEndWithConsistentOutputs) {
-  const fs::path dir = scratch("bcc");
-  const Result r = run("bcc --quick --out " + dir.string());
-  EXPECT_EQ(r.status, 0) << r.output;
-  expect_consistent_outputs(dir);
-}
+}  // namespace
+
+TEST(Validate, QuickFccStaysInsideItsMeasuredTolerance) { expect_quick_case_passes("fcc"); }
+
+TEST(Validate, QuickBccStaysInsideItsMeasuredTolerance) { expect_quick_case_passes("bcc"); }
+
+TEST(Validate, ReducedSandstoneStaysInsideItsMeasuredTolerance) { expect_quick_case_passes("sandstone"); }
 
 TEST(Validate, PointInPoreIsMovedAndReportedAndPoissonRatioReachesTheFem) {
   const fs::path dir = scratch("tiny");
@@ -128,6 +135,24 @@ TEST(Validate, PointInPoreIsMovedAndReportedAndPoissonRatioReachesTheFem) {
   EXPECT_EQ(a.at({"P1", 2}).first, b.at({"P1", 2}).first);  // the DEM does not read fem.*
 }
 
+TEST(Validate, ClampedPlatesReachBothModelsAndStiffenThem) {
+  const fs::path dir = scratch("clamped");
+  const std::string file = tiny_case(dir);
+  const std::string quiet = " --set reference_check.coarsening=0";
+  const Result roller = run(file + " --out " + (dir / "roller").string() + quiet);
+  const Result clamped = run(file + " --out " + (dir / "clamped").string() + quiet + " --set 'loading.boundary=\"clamped\"'");
+  ASSERT_LE(roller.status, 1) << roller.output;
+  ASSERT_LE(clamped.status, 1) << clamped.output;
+  const auto r = demfem::read_json((dir / "roller" / "summary.json").string());
+  const auto c = demfem::read_json((dir / "clamped" / "summary.json").string());
+  // Holding the plates' lateral motion can only stiffen the sample, in both models (DESIGN.md §5).
+  EXPECT_GT(c["fem"]["effective_modulus"].get<double>(), r["fem"]["effective_modulus"].get<double>());
+  EXPECT_GT(c["modulus"]["dem_effective_modulus"].get<double>(), r["modulus"]["dem_effective_modulus"].get<double>());
+  const auto dem_run = demfem::read_json((dir / "clamped" / "dem" / "run.json").string());
+  EXPECT_EQ(dem_run["parameters"]["plates"], "clamped");
+  EXPECT_GT(dem_run["plate_spheres"]["top"].get<int>(), 0);
+}
+
 TEST(Validate, BadCaseFilesExitWithTwo) {
   const fs::path dir = scratch("bad");
   auto bad = [&](const std::string& text, const std::string& words) {
@@ -144,6 +169,61 @@ TEST(Validate, BadCaseFilesExitWithTwo) {
   bad(geometry + "[points]\nP1 = [10, 10, 41]\n", "outside the image box");
   bad("[geometry]\nsource = \"file\"\npath = \"missing.raw\"\n", "does not exist");
   bad(geometry + "[dem]\nbond_modulus = 1\n", "bond_modulus");
-  bad(geometry + "[loading]\nboundary = \"clamped\"\n", "roller");
+  bad(geometry + "[loading]\nboundary = \"glued\"\n", "loading.boundary");
   EXPECT_EQ(run("no_such_case").status, 2);
+}
+
+TEST(Validate, SweepJudgesEveryRunAgainstTheFinestFemAndAgreesWithValidate) {
+  const fs::path dir = scratch("sweep");
+  const std::string file = tiny_case(dir);
+  const std::string sets = " --set tolerances.rel_rms_uz=0.5 --set 'sweep.mesh_scales=[1.5, 1.0]' --set 'sweep.degrees=[1, 2]'"
+                           " --set 'sweep.spheres=[{eps = 0.9}, {eps = 2.0}]'";
+  const Result sweep = run(file + " --sweep --out " + (dir / "sweep").string() + sets);
+  ASSERT_EQ(sweep.status, 0) << sweep.output;
+  const Result single = run(file + " --out " + (dir / "single").string() + sets);
+  ASSERT_LE(single.status, 1) << single.output;
+  EXPECT_TRUE(fs::exists(dir / "sweep" / "pareto.png"));
+
+  std::ifstream in(dir / "sweep" / "sweep.csv");
+  std::string line;
+  std::getline(in, line);
+  std::map<std::string, double> error;
+  std::size_t references = 0;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::vector<std::string> cell;
+    for (std::string c; std::getline(row, c, ',');) cell.push_back(c);
+    ASSERT_GE(cell.size(), 19u) << line;
+    error[cell[0] + " " + cell[1]] = std::stod(cell[13]);
+    if (cell[18] == "true") {
+      ++references;
+      EXPECT_EQ(cell[1], "P2 mesh x1");  // the finest mesh at the highest degree
+    }
+  }
+  EXPECT_EQ(error.size(), 6u);  // 2 meshes x 2 degrees + 2 sphere models
+  EXPECT_EQ(references, 1u);
+  EXPECT_EQ(error.at("FEM P2 mesh x1"), 0.0);
+  EXPECT_GT(error.at("FEM P1 mesh x1"), 0.0);
+  EXPECT_GT(error.at("FEM P2 mesh x1.5"), 0.0);
+  // The sweep's reference is validate's FEM (same mesh, degree and points), and the DEM is deterministic:
+  // the sweep's row of the case's own sphere model is validate's discrepancy, and its coarse P2 row is the
+  // reference check of validate's summary.
+  const auto summary = demfem::read_json((dir / "single" / "summary.json").string());
+  EXPECT_NEAR(error.at("DEM eps 0.9 r_max 4.5 r_min 1"), summary["metrics"]["rel_rms_uz"].get<double>(), 1e-12);
+  const auto& check = summary["fem"]["discretisation_error"];
+  EXPECT_NEAR(error.at("FEM P2 mesh x1.5"), check["coarse_vs_reference_rel_rms_uz"].get<double>(), 1e-12);
+  EXPECT_NEAR(check["rel_rms_uz"].get<double>(), check["coarse_vs_reference_rel_rms_uz"].get<double>() / 1.25, 1e-12);
+  EXPECT_TRUE(check.contains("converged"));
+  // The cheapest DEM within the tolerance is the one the sweep names.
+  const auto picked = demfem::read_json((dir / "sweep" / "sweep.json").string());
+  ASSERT_FALSE(picked["cheapest_DEM"].is_null());
+  EXPECT_LE(picked["cheapest_DEM"]["rel_rms_uz"].get<double>(), 0.5);
+  for (const auto& r : picked["runs"])
+    if (r["model"] == "DEM" && r["rel_rms_uz"].get<double>() <= 0.5) {
+      EXPECT_GE(r["wall_s"].get<double>(), picked["cheapest_DEM"]["wall_s"].get<double>());
+    }
+  // A bad sweep entry is an input error.
+  const Result bad = run(file + " --sweep --out " + (dir / "bad").string() + " --set 'sweep.degrees=[3]'");
+  EXPECT_EQ(bad.status, 2) << bad.output;
+  EXPECT_NE(bad.output.find("sweep.degrees"), std::string::npos) << bad.output;
 }

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
+#include <exception>
+#include <functional>
+#include <thread>
+#include <utility>
 #include <fstream>
 #include <iostream>
-#include <limits>
 
 #include <fmt/format.h>
 #ifdef _OPENMP
@@ -15,39 +17,12 @@
 
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
-#include "demfem/dem/compression.hpp"
-#include "demfem/dem/parameters.hpp"
-#include "demfem/fem/case_table.hpp"
-#include "demfem/fem/elasticity.hpp"
 #include "demfem/fem/mpi.hpp"
-#include "demfem/meshing/image_mesher.hpp"
-#include "demfem/meshing/solid_cleaning.hpp"
 #include "demfem/meshing/sphere_report.hpp"
-#include "demfem/validation/case.hpp"
-#include "demfem/validation/compare.hpp"
-#include "demfem/validation/resolved_case.hpp"
+#include "stages.hpp"
 
 namespace demfem::validation {
 namespace {
-
-/// Monte Carlo volume loss of the sphere model in validation runs: 1e6 points (s.e. ~1e-4 here).
-const meshing::FidelityOptions kFidelity{1'000'000, 1};
-
-/// Voxel centres of the solid on the section plane, subsampled to about 120 x 120 points.
-std::vector<std::array<double, 3>> section_samples(const meshing::VoxelImage& solid, const SectionSpec& section) {
-  const int a = section.axis, u = (a + 1) % 3, v = (a + 2) % 3;
-  const double position = section.position >= 0 ? section.position : 0.5 * double(solid.dims[a]);
-  const std::int64_t layer = std::min<std::int64_t>(solid.dims[a] - 1, std::int64_t(std::floor(position)));
-  const std::int64_t stride = std::max<std::int64_t>(1, (std::max(solid.dims[u], solid.dims[v]) + 119) / 120);
-  std::vector<std::array<double, 3>> out;
-  for (std::int64_t j = 0; j < solid.dims[v]; j += stride)
-    for (std::int64_t i = 0; i < solid.dims[u]; i += stride) {
-      std::int64_t c[3];
-      c[a] = layer, c[u] = i, c[v] = j;
-      if (solid.solid(c[0], c[1], c[2])) out.push_back({c[0] + 0.5, c[1] + 0.5, c[2] + 0.5});
-    }
-  return out;
-}
 
 /// The strains drawn in section_uz.png: the paper's 0.02, 0.04, 0.1 when present, else the last three.
 std::vector<std::size_t> section_strains(const std::vector<double>& strains) {
@@ -62,180 +37,147 @@ std::vector<std::size_t> section_strains(const std::vector<double>& strains) {
   return picked;
 }
 
-struct DemOutcome {
-  std::vector<std::vector<std::array<double, 3>>> u;  // [point][strain]
-  double contact_onset_strain = -1;
-  nlohmann::json summary;
-};
-
-DemOutcome run_dem(const Case& c, const std::string& resolved, const std::vector<Sphere>& spheres,
-                   const std::vector<std::array<double, 3>>& points, const meshing::Dims& dims, const std::string& out_dir) {
-  dem::CompressionRequest request;
-  request.spheres = spheres;
-  dem::load_case_parameters(request.params, resolved);
-  // Both models are loaded between the planes z = 0 and z = nz of the image box (DESIGN.md §2, §5);
-  // wall contacts present at the start carry no force, so this does not preload the sample.
-  request.params.compression.bottom_wall = 0.0;
-  request.params.compression.top_wall = double(dims[2]);
-  request.target_strain = c.loading.strains.back();
-  for (double s : c.loading.strains)
-    if (s > 0) request.record_strains.push_back(s);
-  for (const auto& p : points) request.control_points.push_back({p[0], p[1], p[2]});
-  request.out_dir = out_dir;
-  request.progress = true;
-  dem::CompressionRun run(request);
-  run.run();
-  run.write_outputs();
-
-  DemOutcome outcome;
-  outcome.u.assign(points.size(), std::vector<std::array<double, 3>>(c.loading.strains.size(), {0, 0, 0}));
-  for (const dem::PointRecord& record : run.point_records()) {
-    const auto& strains = c.loading.strains;
-    const auto it = std::find_if(strains.begin(), strains.end(), [&](double s) { return std::abs(s - record.strain) < 1e-9; });
-    if (it == strains.end()) continue;
-    outcome.u[std::size_t(record.point)][std::size_t(it - strains.begin())] = {record.displacement.x, record.displacement.y,
-                                                                               record.displacement.z};
-  }
-  // DEM contact onset: the first recorded state with a contact that is not an initial bond.
-  for (const dem::StressStrainRow& row : run.rows())
-    if (row.contacts > 0) {
-      outcome.contact_onset_strain = row.strain;
-      break;
-    }
-  outcome.summary = run.summary();
-  return outcome;
+/// section_uz.csv: u_z on the section plane, DEM above FEM.
+void write_section_csv(const std::string& path, const Case& c, const Sample& sample, const PointSeries& dem, const PointSeries& fem) {
+  std::ofstream section(path);
+  if (!section) throw RunError("cannot write " + path);
+  section << "model,strain,x,y,z,uz\n";
+  const std::size_t first = sample.control_points.size();
+  for (std::size_t s : section_strains(c.loading.strains))
+    for (const auto& [model, u] : {std::pair{"DEM", &dem}, std::pair{"FEM", &fem}})
+      for (std::size_t q = 0; q < sample.section_points.size(); ++q) {
+        const auto& x = sample.section_points[q];
+        section << fmt::format("{},{},{},{},{},{}\n", model, c.loading.strains[s], x[0], x[1], x[2], (*u)[first + q][s][2]);
+      }
 }
+
+/// DEM micro-moduli that reproduce the FEM's effective modulus. Scaling every DEM modulus by one factor
+/// scales every force and, with the loading rate and time step both set from the stiffness and the damping
+/// given as critical ratios, leaves the quasi-static displacement history unchanged: the calibration is
+/// exact, and the displacement comparison does not depend on it (DESIGN.md §5 note).
+nlohmann::json modulus_calibration(const DemModelRun& dem, const nlohmann::json& dem_parameters, double fem_modulus) {
+  nlohmann::json j;
+  j["fem_effective_modulus"] = fem_modulus;
+  if (!std::isfinite(dem.effective_modulus) || dem.effective_modulus <= 0) {
+    j["dem_effective_modulus"] = nullptr;
+    j["note"] = "the DEM modulus window was not covered or carried no stress; no calibration";
+    return j;
+  }
+  const double scale = fem_modulus / dem.effective_modulus;
+  j["dem_effective_modulus"] = dem.effective_modulus;
+  j["stiffness_scale"] = scale;
+  j["calibrated_moduli"] = nlohmann::json::object();
+  for (const char* key : {"bond_young_modulus", "bonded_young_modulus", "contact_young_modulus"})
+    if (dem_parameters.contains(key) && dem_parameters[key].is_number())
+      j["calibrated_moduli"][key] = scale * dem_parameters[key].get<double>();
+  j["note"] = "every DEM modulus times stiffness_scale gives E_eff(DEM) = E_eff(FEM) with unchanged displacements";
+  return j;
+}
+
+/// The strain at which the FEM's deformed solid first penetrates itself (null: not up to the last strain).
+nlohmann::json self_contact_json(const FemModelRun& fem) {
+  nlohmann::json j = {{"surface_triangles", fem.surface_triangles}, {"wall_s", fem.self_contact_s}};
+  if (!fem.self_contact) {
+    j["strain"] = nullptr;
+    return j;
+  }
+  const meshing::SelfContact& contact = *fem.self_contact;
+  j["strain"] = contact.strain;
+  j["kind"] = contact.kind == meshing::SelfContact::Kind::kVertexTriangle ? "vertex-triangle" : "edge-edge";
+  j["reference_points"] = contact.reference_points;
+  j["deformed_point"] = contact.deformed_point;
+  j["note"] = "beyond this strain the linear FEM solution penetrates itself; the DEM forms a contact instead";
+  return j;
+}
+
+/// Work on a thread of its own; wait() joins it and re-throws its exception.
+class BackgroundTask {
+ public:
+  BackgroundTask() = default;
+  BackgroundTask(const BackgroundTask&) = delete;
+  BackgroundTask& operator=(const BackgroundTask&) = delete;
+  ~BackgroundTask() {
+    if (thread_.joinable()) thread_.join();
+  }
+  void start(std::function<void()> work) {
+    thread_ = std::thread([this, work = std::move(work)] {
+      try {
+        work();
+      } catch (...) {
+        error_ = std::current_exception();
+      }
+    });
+  }
+  void wait() {
+    if (thread_.joinable()) thread_.join();
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+
+ private:
+  std::thread thread_;
+  std::exception_ptr error_;
+};
 
 }  // namespace
 
 int validate_case(const ValidateOptions& options) {
   const bool root = fem::MpiSession::rank() == 0;
   const double t_start = wall_seconds();
-#ifdef _OPENMP
-  if (options.threads > 0) omp_set_num_threads(options.threads);
-#endif
-  const std::string out = options.out_dir;
-  const std::string resolved = out + "/case.resolved.toml";
-  nlohmann::json stage_s;
-  if (root) {
-    ensure_directory(out);
-    write_resolved_case(options.case_path, options.quick, options.overrides, resolved);
-  }
-  fem::on_root_then_share([] {});  // the resolved case exists before any rank reads it
-  const Case c = load_case(resolved);
+  const std::string& out = options.out_dir;
+  std::string resolved;
+  const Case c = resolve_case(options, resolved);
   const std::vector<double>& strains = c.loading.strains;
-  // The FEM has clamped plates; the DEM's walls are frictionless planes only, so a clamped
-  // comparison would set two different boundary conditions against each other.
-  if (c.loading.boundary != "roller")
-    throw InputError("loading.boundary = \"" + c.loading.boundary + "\": the DEM has roller (frictionless) plates only so far");
+  nlohmann::json stage_s;
 
   // One cleaned solid for both models (DESIGN.md §5).
-  meshing::VoxelImage solid;
-  meshing::SolidCleaningReport cleaning;
-  std::vector<ResolvedPoint> resolved_points;
-  std::vector<std::array<double, 3>> samples;
-  meshing::SphereRun spheres;
-  DemOutcome dem_outcome;
-  meshing::TetMesh mesh;
-  meshing::ImageMeshReport mesh_report;
-  meshing::ImageMeshOptions mesh_options;
+  Sample sample;
   fem::on_root_then_share([&] {
-    double t = wall_seconds();
-    meshing::CleanedSolid cleaned = meshing::clean_solid(case_image(c));
-    solid = std::move(cleaned.image);
-    cleaning = cleaned.report;
-    resolved_points = resolve_points(c.points, solid);
-    samples = section_samples(solid, c.section);
-    for (const ResolvedPoint& p : resolved_points)
-      if (p.moved)
-        std::cout << fmt::format("note: point {} ({}, {}, {}) lies in pore; moved {:.2f} voxels to the nearest solid voxel\n",
-                                 p.point.id, p.requested[0], p.requested[1], p.requested[2], p.moved_by);
+    const double t = wall_seconds();
+    sample = prepare_sample(c);
     stage_s["image"] = wall_seconds() - t;
-
-    t = wall_seconds();
-    spheres = meshing::run_sphere_model(solid, c.spheres, kFidelity);
-    stage_s["spheres"] = wall_seconds() - t;
-    std::cout << fmt::format("spheres: {} from {} solid voxels, volume loss {:.4f}\n", spheres.spheres.size(),
-                             solid.count_solid(), spheres.volume_loss.value);
-
-    std::vector<std::array<double, 3>> all_points;
-    for (const ResolvedPoint& p : resolved_points) all_points.push_back(p.point.xyz);
-    all_points.insert(all_points.end(), samples.begin(), samples.end());
-    t = wall_seconds();
-    dem_outcome = run_dem(c, resolved, spheres.spheres, all_points, solid.dims, out + "/dem");
-    stage_s["dem"] = wall_seconds() - t;
-
-    t = wall_seconds();
-    meshing::load_mesh_options(mesh_options, resolved);
-    mesh = meshing::mesh_image(solid, mesh_options, &mesh_report);
-    stage_s["mesh"] = wall_seconds() - t;
   });
-  fem::broadcast_mesh(mesh);
 
-  // FEM at the same strains and points (every rank).
-  double t = wall_seconds();
-  fem::Problem problem;
-  bool vtu = true;
-  fem::load_fem_table(resolved, problem, vtu);
-  problem.loading = fem::loading_from_name(c.loading.boundary);
-  problem.strains.clear();
-  for (double s : strains)
-    if (s > 0) problem.strains.push_back(s);
-  if (problem.strains.empty()) throw InputError("loading.strains needs at least one strain above 0");
-  for (const ResolvedPoint& p : resolved_points) problem.points.push_back(p.point.xyz);
-  problem.points.insert(problem.points.end(), samples.begin(), samples.end());
-  fem::broadcast_points(problem.points);
-  if (vtu) problem.vtu_directory = out + "/fem";
-  const fem::Result fem_result = fem::solve(mesh, problem);
-  stage_s["fem"] = wall_seconds() - t;
+  // The DEM runs on rank 0 in its own thread while every rank meshes and solves the FEM: the two models
+  // share nothing but the sample, so a run takes the time of the slower one, not of both. The DEM gets
+  // every core but the one rank 0's FEM uses, unless --threads says otherwise.
+  DemModelRun dem;
+  BackgroundTask dem_task;
+  const double dem_window = pre_contact_window_end(c, -1) < 0 ? strains.back() : pre_contact_window_end(c, -1);
+  if (root)
+    dem_task.start([&] {
+#ifdef _OPENMP
+      omp_set_num_threads(options.threads > 0 ? options.threads : std::max(1, omp_get_num_procs() - 1));
+#endif
+      dem = run_dem_model(c, resolved, c.spheres, sample, out + "/dem", dem_window);
+    });
+
+  // FEM at the same strains and points (every rank), then the reference's own error on a coarser mesh.
+  const FemModelRun fem = run_fem_model(c, resolved, scaled_mesh_options(resolved, 1.0), 0, sample, sample.evaluation_points(), out + "/fem",
+                                       /*find_self_contact=*/true);
+  stage_s["mesh"] = fem.mesh_s;
+  stage_s["fem"] = fem.fem_s;
+  std::vector<std::array<double, 3>> control_xyz;
+  for (const ResolvedPoint& p : sample.control_points) control_xyz.push_back(p.point.xyz);
+  const bool check_reference = c.reference_check.coarsening > 0;
+  FemModelRun coarse;
+  if (check_reference) {
+    std::cout << (root ? fmt::format("reference check: the FEM again on a {}x coarser mesh\n", c.reference_check.coarsening) : "");
+    coarse = run_fem_model(c, resolved, scaled_mesh_options(resolved, c.reference_check.coarsening), 0, sample, control_xyz, "");
+    stage_s["reference_check"] = coarse.wall_s();
+  }
+  fem::on_root_then_share([&] { dem_task.wait(); });  // a DEM error reaches every rank
+  stage_s["spheres"] = dem.spheres_s;
+  stage_s["dem"] = dem.dem_s;
   if (!root) return kExitOk;
 
   // Compare at the control points.
-  PointDisplacements dem_u, fem_u;
-  for (PointDisplacements* d : {&dem_u, &fem_u}) {
-    d->strains = strains;
-    for (const ResolvedPoint& p : resolved_points) {
-      d->ids.push_back(p.point.id);
-      d->xyz.push_back(p.point.xyz);
-    }
-  }
-  const std::size_t n_points = resolved_points.size();
-  // FEM displacements per point (control points, then section samples) at every strain; the FEM
-  // solved only the strains above 0, and strain 0 is the undeformed state.
-  std::vector<std::vector<std::array<double, 3>>> fem_all(fem_result.points.size(),
-                                                          std::vector<std::array<double, 3>>(strains.size(), {0, 0, 0}));
-  for (std::size_t point = 0; point < fem_all.size(); ++point)
-    for (std::size_t s = 0, k = 0; s < strains.size(); ++s)
-      if (strains[s] > 0) fem_all[point][s] = fem_result.points[point].displacement[k++];
-  dem_u.u.assign(dem_outcome.u.begin(), dem_outcome.u.begin() + std::ptrdiff_t(n_points));
-  fem_u.u.assign(fem_all.begin(), fem_all.begin() + std::ptrdiff_t(n_points));
-  // The pre-contact window ends at the geometry's predicted contact strain where the case has one
-  // (the lattices): the DEM's first new contact is often a pair of neighbouring spheres of the same
-  // body whose gap is just above the bonding gap, which says nothing about the designed gaps.
-  double window_end = dem_outcome.contact_onset_strain;
-  if (!c.geometry.predicted_contact_strain.empty()) {
-    window_end = std::numeric_limits<double>::infinity();
-    for (const auto& [pair, strain] : c.geometry.predicted_contact_strain) window_end = std::min(window_end, strain);
-  }
+  const PointDisplacements dem_u = control_point_displacements(c, sample, dem.u);
+  const PointDisplacements fem_u = control_point_displacements(c, sample, fem.u);
+  const double window_end = pre_contact_window_end(c, dem.pore_closing_strain, fem.self_contact ? fem.self_contact->strain : -1);
   Metrics metrics = compare(dem_u, fem_u, window_end);
-  metrics.contact_onset_strain = dem_outcome.contact_onset_strain;
+  metrics.contact_onset_strain = dem.pore_closing_strain;
   write_displacements_csv(out + "/displacements.csv", dem_u, fem_u);
-
-  // Cross-section of u_z, DEM above FEM.
-  {
-    std::ofstream section(out + "/section_uz.csv");
-    section << "model,strain,x,y,z,uz\n";
-    for (std::size_t s : section_strains(strains)) {
-      for (std::size_t q = 0; q < samples.size(); ++q) {
-        const auto& x = samples[q];
-        section << fmt::format("DEM,{},{},{},{},{}\n", strains[s], x[0], x[1], x[2], dem_outcome.u[n_points + q][s][2]);
-      }
-      for (std::size_t q = 0; q < samples.size(); ++q) {
-        const auto& x = samples[q];
-        section << fmt::format("FEM,{},{},{},{},{}\n", strains[s], x[0], x[1], x[2], fem_all[n_points + q][s][2]);
-      }
-    }
-  }
+  write_section_csv(out + "/section_uz.csv", c, sample, dem.u, fem.u);
 
   const Tolerances& tol = c.tolerances;
   const bool judged_any = tol.pre_contact_rel_rms_uz >= 0 || tol.rel_rms_uz >= 0 || tol.max_abs_uz >= 0;
@@ -250,62 +192,100 @@ int validate_case(const ValidateOptions& options) {
   judge("rel_rms_uz", metrics.rel_rms_uz, tol.rel_rms_uz);
   judge("max_abs_uz", metrics.max_abs_uz, tol.max_abs_uz);
 
+  // The reference must be converged to a tenth of the tolerance it judges (issue 5 §2).
+  nlohmann::json reference_error = nullptr;
+  if (check_reference) {
+    const ReferenceError e = estimate_reference_error(c, fem_u, control_point_displacements(c, sample, coarse.u), coarse.result,
+                                                      coarse.wall_s());
+    reference_error = {{"method", fmt::format("P{} on a {}x coarser mesh, Richardson with order {}", coarse.result.degree,
+                                              c.reference_check.coarsening, c.reference_check.order)},
+                       {"rel_rms_uz", e.rel_rms_uz},
+                       {"max_abs_uz", e.max_abs_uz},
+                       {"coarse_vs_reference_rel_rms_uz", e.coarse_rel_rms_uz},
+                       {"coarse_cells", e.coarse_cells},
+                       {"coarse_dofs", e.coarse_dofs},
+                       {"wall_s", e.wall_s}};
+    if (tol.rel_rms_uz >= 0) {
+      reference_error["limit"] = 0.1 * tol.rel_rms_uz;
+      reference_error["converged"] = e.rel_rms_uz <= 0.1 * tol.rel_rms_uz;
+    }
+  }
+
   nlohmann::json moved = nlohmann::json::array();
-  for (const ResolvedPoint& p : resolved_points)
+  for (const ResolvedPoint& p : sample.control_points)
     if (p.moved) moved.push_back({{"id", p.point.id}, {"requested", p.requested}, {"used", p.point.xyz}, {"moved_by", p.moved_by}});
-  const nlohmann::json fem_json = fem::to_json(fem_result);
+  const nlohmann::json fem_json = fem::to_json(fem.result);
   nlohmann::json summary;
   summary["case"] = c.name;
   summary["pass"] = judged_any ? nlohmann::json(pass) : nlohmann::json(nullptr);
   summary["pre_contact_window_end"] = window_end;
   summary["quick"] = options.quick;
-  summary["dem"] = {{"spheres", spheres.spheres.size()},
-                    {"bonds", dem_outcome.summary["bonds"]},
-                    {"steps", dem_outcome.summary["steps"]},
-                    {"wall_s", dem_outcome.summary["wall_s"]},
-                    {"volume_loss", spheres.volume_loss.value},
-                    {"quasi_static_index", dem_outcome.summary["quasi_static_index"]}};
-  summary["fem"] = {{"cells", fem_result.cells},
-                    {"dofs", fem_result.dofs},
-                    {"degree", fem_result.degree},
-                    {"iterations", fem_result.iterations},
-                    {"effective_modulus", fem_result.effective_modulus},
-                    {"wall_s", fem_result.wall_s}};
+  summary["dem"] = {{"spheres", dem.spheres},
+                    {"bonds", dem.summary["bonds"]},
+                    {"steps", dem.summary["steps"]},
+                    {"wall_s", dem.summary["wall_s"]},
+                    {"volume_loss", dem.volume_loss},
+                    {"first_contact_strain", dem.summary["first_contact_strain"]},
+                    {"pore_closing_contact_strain", dem.summary["pore_closing_contact_strain"]},
+                    {"pore_closing_contact", dem.summary["pore_closing_contact"]},
+                    {"quasi_static_index", dem.summary["quasi_static_index"]}};
+  summary["fem"] = {{"cells", fem.result.cells},
+                    {"dofs", fem.result.dofs},
+                    {"degree", fem.result.degree},
+                    {"iterations", fem.result.iterations},
+                    {"effective_modulus", fem.result.effective_modulus},
+                    {"wall_s", fem.result.wall_s},
+                    {"discretisation_error", reference_error},
+                    {"self_contact", self_contact_json(fem)}};
+  summary["modulus"] = modulus_calibration(dem, dem.summary["parameters"], fem.result.effective_modulus);
   summary["metrics"] = to_json(metrics);
   summary["predicted_contact_strain"] = c.geometry.predicted_contact_strain;
   summary["points"] = points_json(dem_u, fem_u);
   summary["points_moved_from_pore"] = moved;
   summary["tolerances"] = judged;
-  summary["solid_cleaning"] = meshing::to_json(cleaning);
-  summary["mesh"] = meshing::to_json(mesh_report);
+  summary["solid_cleaning"] = meshing::to_json(sample.cleaning);
+  summary["mesh"] = meshing::to_json(fem.mesh_report);
   summary["versions"] = fem_json.value("versions", nlohmann::json::object());
   summary["versions"]["demfem"] = demfem_version();
   summary["stage_wall_s"] = stage_s;
+  summary["stages_note"] = "spheres + dem run on their own thread while mesh, fem and reference_check run";
   summary["wall_s"] = wall_seconds() - t_start;
   write_json(out + "/summary.json", summary);
   nlohmann::json run = run_info();
   run["case_file"] = options.case_path;
   run["resolved_case"] = resolved;
   run["overrides"] = options.overrides;
-  run["dem"] = dem_outcome.summary;
+  run["dem"] = dem.summary;
   run["fem"] = fem_json;
-  run["spheres"] = meshing::sphere_stats_json(solid, c.spheres, kFidelity, spheres);
-  run["mesh_options"] = meshing::to_json(mesh_options);
+  run["spheres"] = dem.sphere_stats;
+  run["mesh_options"] = meshing::to_json(fem.mesh_options);
   run["stage_wall_s"] = stage_s;
   write_json(out + "/run.json", run);
 
   const std::string plot = fmt::format("/usr/bin/python3 '{}/plot_validation.py' '{}'", DEMFEM_SCRIPTS_DIR, out);
   if (std::system(plot.c_str()) != 0) throw RunError("plotting failed: " + plot);
 
-  std::cout << fmt::format("\n{}: DEM {} spheres, {} steps | FEM {} cells, {} DoFs (P{})\n", c.name, spheres.spheres.size(),
-                           dem_outcome.summary["steps"].get<long long>(), fem_result.cells, fem_result.dofs, fem_result.degree);
+  std::cout << fmt::format("\n{}: DEM {} spheres, {} steps | FEM {} cells, {} DoFs (P{})\n", c.name, dem.spheres,
+                           dem.summary["steps"].get<long long>(), fem.result.cells, fem.result.dofs, fem.result.degree);
   std::cout << fmt::format("{:>6} {:>8} {:>10} {:>10}\n", "point", "strain", "DEM u_z", "FEM u_z");
-  for (std::size_t p = 0; p < n_points; ++p)
+  for (std::size_t p = 0; p < dem_u.ids.size(); ++p)
     std::cout << fmt::format("{:>6} {:>8.4f} {:>10.4f} {:>10.4f}\n", dem_u.ids[p], strains.back(), dem_u.u[p].back()[2],
                              fem_u.u[p].back()[2]);
-  std::cout << fmt::format("rel. RMS u_z {:.4f} (pre-contact {:.4f} over {} strains), max |diff| {:.4f} voxels, DEM contact onset {}\n",
+  std::cout << fmt::format("rel. RMS u_z {:.4f} (pre-contact {:.4f} over {} strains), max |diff| {:.4f} voxels, DEM pore-closing contact {}\n",
                            metrics.rel_rms_uz, metrics.pre_contact_rel_rms_uz, metrics.pre_contact_strains, metrics.max_abs_uz,
                            metrics.contact_onset_strain < 0 ? std::string("none") : fmt::format("{:.4f}", metrics.contact_onset_strain));
+  std::cout << fmt::format("FEM self-contact (solid penetrates itself) at strain {}\n",
+                           fem.self_contact ? fmt::format("{:.4f}", fem.self_contact->strain) : std::string("none up to the last strain"));
+  if (!reference_error.is_null())
+    std::cout << fmt::format("FEM reference error estimate: rel. RMS u_z {:.4f}{}\n", reference_error["rel_rms_uz"].get<double>(),
+                             reference_error.contains("converged")
+                                 ? fmt::format(" ({} a tenth of the tolerance, {:.4f})",
+                                               reference_error["converged"].get<bool>() ? "within" : "NOT within",
+                                               reference_error["limit"].get<double>())
+                                 : std::string());
+  if (summary["modulus"].contains("stiffness_scale"))
+    std::cout << fmt::format("E_eff: FEM {:.4g} Pa, DEM {:.4g} Pa -> DEM moduli x {:.4g} to match\n", fem.result.effective_modulus,
+                             dem.effective_modulus, summary["modulus"]["stiffness_scale"].get<double>());
   std::cout << (!judged_any ? "NOT JUDGED (the case has no [tolerances])" : pass ? "PASS" : "OUTSIDE TOLERANCE") << " -> " << out
             << "\n";
   return pass ? kExitOk : kExitOutsideTolerance;

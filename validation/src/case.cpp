@@ -126,22 +126,73 @@ GeometrySpec read_geometry(const toml::table& table, const fs::path& case_dir) {
   return g;
 }
 
-meshing::SphereModelParams read_spheres(const toml::table& table) {
-  TableReader r(table, "spheres");
-  meshing::SphereModelParams s;
+/// A [spheres] table, or a sweep entry that changes some keys of `s` (the case's model).
+meshing::SphereModelParams read_spheres(const toml::table& table, const std::string& where, meshing::SphereModelParams s = {}) {
+  TableReader r(table, where);
   s.eps = r.number("eps", s.eps);
   if (r.find("r_max")) s.r_max = r.number("r_max", 0);
   if (r.find("r_min")) s.r_min = r.number("r_min", 0);
-  const std::string outside = r.string("outside", "void");
-  if (outside != "void" && outside != "solid") throw InputError("spheres.outside must be \"void\" or \"solid\"");
+  const std::string outside = r.string("outside", s.outside == meshing::OutsideIs::kVoid ? "void" : "solid");
+  if (outside != "void" && outside != "solid") throw InputError(r.name("outside") + " must be \"void\" or \"solid\"");
   s.outside = outside == "void" ? meshing::OutsideIs::kVoid : meshing::OutsideIs::kSolid;
   r.reject_unknown();
   try {
     s.validate();
   } catch (const InputError& e) {
-    throw InputError(std::string("spheres.") + e.what());
+    throw InputError(where + "." + e.what());
   }
   return s;
+}
+
+ReferenceCheck read_reference_check(const toml::table* table) {
+  ReferenceCheck check;
+  if (!table) return check;
+  TableReader r(*table, "reference_check");
+  check.coarsening = r.number("coarsening", check.coarsening);
+  check.order = r.number("order", check.order);
+  r.reject_unknown();
+  if (check.coarsening != 0 && check.coarsening <= 1)
+    throw InputError("reference_check.coarsening must be above 1 (or 0: no check)");
+  require_positive("reference_check.order", check.order);
+  return check;
+}
+
+/// [sweep]; without the table: the case's sphere model at eps 0.5, its own eps and 1.5, meshes 2, 1.5 and
+/// 1 times the case's sizes, degrees 1 and 2.
+SweepSpec read_sweep(const toml::table* table, const meshing::SphereModelParams& case_spheres) {
+  SweepSpec sweep;
+  for (double eps : {0.5, case_spheres.eps, 1.5}) {
+    meshing::SphereModelParams s = case_spheres;
+    s.eps = eps;
+    if (std::none_of(sweep.spheres.begin(), sweep.spheres.end(), [&](const auto& t) { return t.eps == eps; })) sweep.spheres.push_back(s);
+  }
+  if (!table) return sweep;
+  TableReader r(*table, "sweep");
+  if (const toml::node* node = r.find("spheres")) {
+    const toml::array* entries = node->as_array();
+    if (!entries || entries->empty()) throw InputError("sweep.spheres must be a non-empty array of tables");
+    sweep.spheres.clear();
+    for (std::size_t k = 0; k < entries->size(); ++k) {
+      const toml::table* entry = entries->get(k)->as_table();
+      if (!entry) throw InputError("sweep.spheres must be an array of tables like {eps = 0.9, r_max = 6.5}");
+      sweep.spheres.push_back(read_spheres(*entry, fmt::format("sweep.spheres[{}]", k), case_spheres));
+    }
+  }
+  if (r.find("mesh_scales")) {
+    sweep.mesh_scales = r.numbers("mesh_scales");
+    if (sweep.mesh_scales.empty()) throw InputError("sweep.mesh_scales is empty");
+    for (double scale : sweep.mesh_scales) require_positive("sweep.mesh_scales", scale);
+  }
+  if (r.find("degrees")) {
+    sweep.degrees.clear();
+    for (double d : r.numbers("degrees")) {
+      if (d != 1 && d != 2) throw InputError(fmt::format("sweep.degrees: degree {} (FE_SimplexP degree 1 or 2)", d));
+      sweep.degrees.push_back(int(d));
+    }
+    if (sweep.degrees.empty()) throw InputError("sweep.degrees is empty");
+  }
+  r.reject_unknown();
+  return sweep;
 }
 
 LoadingSpec read_loading(const toml::table* table) {
@@ -212,7 +263,7 @@ Case load_case(const std::string& path) {
     const toml::table* geometry = r.table("geometry");
     if (!geometry) throw InputError("the [geometry] table is missing");
     c.geometry = read_geometry(*geometry, fs::path(path).parent_path());
-    if (const toml::table* spheres = r.table("spheres")) c.spheres = read_spheres(*spheres);
+    if (const toml::table* spheres = r.table("spheres")) c.spheres = read_spheres(*spheres, "spheres");
     const meshing::Dims dims = case_dims(c.geometry);
     if (const toml::table* points = r.table("points")) {
       TableReader p(*points, "points");
@@ -230,6 +281,8 @@ Case load_case(const std::string& path) {
     c.loading = read_loading(r.table("loading"));
     c.tolerances = read_tolerances(r.table("tolerances"));
     c.section = read_section(r.table("section"));
+    c.reference_check = read_reference_check(r.table("reference_check"));
+    c.sweep = read_sweep(r.table("sweep"), c.spheres);
     if (c.section.position >= 0 && dims[c.section.axis] > 0 && c.section.position > double(dims[c.section.axis]))
       throw InputError("section.position lies outside the image box");
     // Tables that belong to other modules: they read and check their own keys.

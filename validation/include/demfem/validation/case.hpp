@@ -49,6 +49,23 @@ struct SectionSpec {
   double position = -1;                // negative: the middle of the image
 };
 
+/// [reference_check]: the FEM discretisation-error estimate stated in every summary (issue 5 §2). The
+/// reference is solved again on a mesh `coarsening` times coarser in every size; the difference at the
+/// control points, divided by coarsening^order - 1 (Richardson), estimates the reference's own error.
+struct ReferenceCheck {
+  double coarsening = 1.5;             // > 1; 0 = no check
+  double order = 2;                    // convergence order assumed for the point displacements (> 0)
+};
+
+/// [sweep] of `validate CASE --sweep`: DEM sphere models and FEM meshes and degrees. Every sphere
+/// model starts from the case's [spheres] and changes the keys its entry names; every mesh scales the
+/// case's [mesh] sizes. The finest mesh at the highest degree is the reference of the sweep.
+struct SweepSpec {
+  std::vector<meshing::SphereModelParams> spheres;
+  std::vector<double> mesh_scales{2.0, 1.5, 1.0};
+  std::vector<int> degrees{1, 2};
+};
+
 struct Case {
   std::string name;
   std::string file;                    // the case file it came from
@@ -58,6 +75,8 @@ struct Case {
   LoadingSpec loading;
   Tolerances tolerances;
   SectionSpec section;
+  ReferenceCheck reference_check;
+  SweepSpec sweep;
 };
 
 /// Loads and checks a case file: unknown keys, wrong types, a missing image, a NaN or negative

@@ -28,7 +28,7 @@ struct Metrics {
   /// rel_rms_uz over the strains before contact (strain < contact_onset_strain); equals
   /// rel_rms_uz when no contact forms.
   double pre_contact_rel_rms_uz = 0;
-  /// First strain at which the DEM forms a new contact (negative: none in the run).
+  /// First strain at which the DEM closes a pore (a pore-closing contact; negative: none in the run).
   double contact_onset_strain = -1;
   /// Strains that entered the pre-contact figure.
   std::size_t pre_contact_strains = 0;

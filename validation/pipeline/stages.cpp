@@ -1,0 +1,243 @@
+#include "stages.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <limits>
+
+#include <fmt/format.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
+#include "demfem/dem/compression.hpp"
+#include "demfem/dem/parameters.hpp"
+#include "demfem/fem/case_table.hpp"
+#include "demfem/fem/mpi.hpp"
+#include "demfem/meshing/sphere_report.hpp"
+#include "demfem/validation/resolved_case.hpp"
+
+namespace demfem::validation {
+namespace {
+
+/// Monte Carlo volume loss of the sphere model in validation runs: 1e6 points (s.e. ~1e-4 here).
+const meshing::FidelityOptions kFidelity{1'000'000, 1};
+
+/// Voxel centres of the solid on the section plane, subsampled to about 120 x 120 points.
+std::vector<std::array<double, 3>> section_samples(const meshing::VoxelImage& solid, const SectionSpec& section) {
+  const int a = section.axis, u = (a + 1) % 3, v = (a + 2) % 3;
+  const double position = section.position >= 0 ? section.position : 0.5 * double(solid.dims[a]);
+  const std::int64_t layer = std::min<std::int64_t>(solid.dims[a] - 1, std::int64_t(std::floor(position)));
+  const std::int64_t stride = std::max<std::int64_t>(1, (std::max(solid.dims[u], solid.dims[v]) + 119) / 120);
+  std::vector<std::array<double, 3>> out;
+  for (std::int64_t j = 0; j < solid.dims[v]; j += stride)
+    for (std::int64_t i = 0; i < solid.dims[u]; i += stride) {
+      std::int64_t c[3];
+      c[a] = layer, c[u] = i, c[v] = j;
+      if (solid.solid(c[0], c[1], c[2])) out.push_back({c[0] + 0.5, c[1] + 0.5, c[2] + 0.5});
+    }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::array<double, 3>> Sample::evaluation_points() const {
+  std::vector<std::array<double, 3>> points;
+  for (const ResolvedPoint& p : control_points) points.push_back(p.point.xyz);
+  points.insert(points.end(), section_points.begin(), section_points.end());
+  return points;
+}
+
+Case resolve_case(const ValidateOptions& options, std::string& resolved_path) {
+#ifdef _OPENMP
+  if (options.threads > 0) omp_set_num_threads(options.threads);
+#endif
+  resolved_path = options.out_dir + "/case.resolved.toml";
+  if (fem::MpiSession::rank() == 0) {
+    ensure_directory(options.out_dir);
+    write_resolved_case(options.case_path, options.quick, options.overrides, resolved_path);
+  }
+  fem::on_root_then_share([] {});  // the resolved case exists before any rank reads it
+  return load_case(resolved_path);
+}
+
+Sample prepare_sample(const Case& c) {
+  Sample sample;
+  meshing::CleanedSolid cleaned = meshing::clean_solid(case_image(c));
+  sample.solid = std::move(cleaned.image);
+  sample.cleaning = cleaned.report;
+  sample.control_points = resolve_points(c.points, sample.solid);
+  sample.section_points = section_samples(sample.solid, c.section);
+  for (const ResolvedPoint& p : sample.control_points)
+    if (p.moved)
+      std::cout << fmt::format("note: point {} ({}, {}, {}) lies in pore; moved {:.2f} voxels to the nearest solid voxel\n", p.point.id,
+                               p.requested[0], p.requested[1], p.requested[2], p.moved_by);
+  return sample;
+}
+
+DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const meshing::SphereModelParams& params,
+                          const Sample& sample, const std::string& out_dir, double modulus_window_end) {
+  DemModelRun outcome;
+  outcome.sphere_params = params;
+  double t = wall_seconds();
+  const meshing::SphereRun spheres = meshing::run_sphere_model(sample.solid, params, kFidelity);
+  outcome.spheres_s = wall_seconds() - t;
+  outcome.spheres = spheres.spheres.size();
+  outcome.volume_loss = spheres.volume_loss.value;
+  outcome.sphere_stats = meshing::sphere_stats_json(sample.solid, params, kFidelity, spheres);
+  std::cout << fmt::format("spheres: {} from {} solid voxels (eps {}, volume loss {:.4f})\n", spheres.spheres.size(),
+                           sample.solid.count_solid(), params.eps, spheres.volume_loss.value);
+
+  t = wall_seconds();
+  dem::CompressionRequest request;
+  request.spheres = spheres.spheres;
+  dem::load_case_parameters(request.params, resolved_case);
+  // Both models are loaded between the planes z = 0 and z = nz of the image box (DESIGN.md §2, §5);
+  // wall contacts present at the start carry no force, so this does not preload the sample.
+  request.params.compression.bottom_wall = 0.0;
+  request.params.compression.top_wall = double(sample.solid.dims[2]);
+  // The FEM's plate condition (DESIGN.md §5): frictionless walls, or the spheres on the plates held by them.
+  request.params.compression.plates = c.loading.boundary == "clamped" ? dem::Plates::kClamped : dem::Plates::kRoller;
+  // The modulus over the middle half of the comparison's linear window (the paper's two-point formula).
+  // A [dem] modulus window of the case wins.
+  const double window = std::min(modulus_window_end, c.loading.strains.back());
+  dem::CompressionParams& loading = request.params.compression;
+  if (std::isnan(loading.modulus_strain_from) && std::isnan(loading.modulus_strain_to)) {
+    loading.modulus_strain_from = 0.25 * window;
+    loading.modulus_strain_to = 0.75 * window;
+  }
+  request.target_strain = c.loading.strains.back();
+  for (double s : c.loading.strains)
+    if (s > 0) request.record_strains.push_back(s);
+  for (const auto& p : sample.evaluation_points()) request.control_points.push_back({p[0], p[1], p[2]});
+  request.out_dir = out_dir;
+  request.progress = true;
+  dem::CompressionRun run(request);
+  run.run();
+  if (!out_dir.empty()) run.write_outputs();
+  outcome.dem_s = wall_seconds() - t;
+
+  const auto& strains = c.loading.strains;
+  outcome.u.assign(request.control_points.size(), std::vector<std::array<double, 3>>(strains.size(), {0, 0, 0}));
+  for (const dem::PointRecord& record : run.point_records()) {
+    const auto it = std::find_if(strains.begin(), strains.end(), [&](double s) { return std::abs(s - record.strain) < 1e-9; });
+    if (it == strains.end()) continue;
+    outcome.u[std::size_t(record.point)][std::size_t(it - strains.begin())] = {record.displacement.x, record.displacement.y,
+                                                                               record.displacement.z};
+  }
+  if (run.first_pore_closing_contact()) outcome.pore_closing_strain = run.first_pore_closing_contact()->strain;
+  outcome.summary = run.summary();
+  const nlohmann::json& modulus = outcome.summary["modulus"]["value"];
+  if (modulus.is_number()) outcome.effective_modulus = modulus.get<double>();
+  return outcome;
+}
+
+meshing::ImageMeshOptions scaled_mesh_options(const std::string& resolved_case, double scale) {
+  meshing::ImageMeshOptions options;
+  meshing::load_mesh_options(options, resolved_case);
+  options.facet_size *= scale;
+  options.facet_distance *= scale;
+  options.cell_size *= scale;
+  if (options.edge_size > 0) options.edge_size *= scale;
+  return options;
+}
+
+FemModelRun run_fem_model(const Case& c, const std::string& resolved_case, const meshing::ImageMeshOptions& mesh_options,
+                          int degree, const Sample& sample, std::vector<std::array<double, 3>> points, const std::string& vtu_dir,
+                          bool find_self_contact) {
+  FemModelRun outcome;
+  outcome.mesh_options = mesh_options;
+  meshing::TetMesh mesh;
+  meshing::BoundarySurface surface;
+  const std::size_t requested_points = points.size();
+  fem::on_root_then_share([&] {
+    const double t = wall_seconds();
+    mesh = meshing::mesh_image(sample.solid, mesh_options, &outcome.mesh_report);
+    outcome.mesh_s = wall_seconds() - t;
+    if (!find_self_contact) return;
+    surface = meshing::boundary_surface(mesh);
+    for (std::size_t v : surface.mesh_vertices) points.push_back(mesh.vertices[v]);
+  });
+  fem::broadcast_mesh(mesh);
+
+  const double t = wall_seconds();
+  fem::Problem problem;
+  bool vtu = true;
+  fem::load_fem_table(resolved_case, problem, vtu);
+  if (degree > 0) problem.degree = degree;
+  problem.loading = fem::loading_from_name(c.loading.boundary);
+  problem.strains.clear();
+  for (double s : c.loading.strains)
+    if (s > 0) problem.strains.push_back(s);
+  if (problem.strains.empty()) throw InputError("loading.strains needs at least one strain above 0");
+  problem.points = std::move(points);
+  fem::broadcast_points(problem.points);
+  if (vtu && !vtu_dir.empty()) problem.vtu_directory = vtu_dir;
+  outcome.result = fem::solve(mesh, problem);
+  outcome.fem_s = wall_seconds() - t;
+
+  // The FEM solved only the strains above 0; strain 0 is the undeformed state.
+  const auto& strains = c.loading.strains;
+  if (find_self_contact && fem::MpiSession::rank() == 0) {
+    // Linear and displacement-driven: u(e) = e u1 exactly, so the last strain's field gives u1.
+    const double t_contact = wall_seconds();
+    const double last = outcome.result.strains.back();
+    std::vector<std::array<double, 3>> positions, u1;
+    for (std::size_t k = requested_points; k < outcome.result.points.size(); ++k) {
+      positions.push_back(outcome.result.points[k].point);
+      const auto& u = outcome.result.points[k].displacement.back();
+      u1.push_back({u[0] / last, u[1] / last, u[2] / last});
+    }
+    outcome.self_contact = meshing::first_self_contact_strain(surface, positions, u1, strains.back());
+    outcome.surface_triangles = surface.triangles.size();
+    outcome.self_contact_s = wall_seconds() - t_contact;
+  }
+  outcome.result.points.resize(requested_points);
+  outcome.u.assign(outcome.result.points.size(), std::vector<std::array<double, 3>>(strains.size(), {0, 0, 0}));
+  for (std::size_t point = 0; point < outcome.u.size(); ++point)
+    for (std::size_t s = 0, k = 0; s < strains.size(); ++s)
+      if (strains[s] > 0) outcome.u[point][s] = outcome.result.points[point].displacement[k++];
+  return outcome;
+}
+
+PointDisplacements control_point_displacements(const Case& c, const Sample& sample, const PointSeries& u) {
+  PointDisplacements d;
+  d.strains = c.loading.strains;
+  for (const ResolvedPoint& p : sample.control_points) {
+    d.ids.push_back(p.point.id);
+    d.xyz.push_back(p.point.xyz);
+  }
+  d.u.assign(u.begin(), u.begin() + std::ptrdiff_t(sample.control_points.size()));
+  return d;
+}
+
+double pre_contact_window_end(const Case& c, double dem_contact_strain, double fem_self_contact_strain) {
+  // The window in which both models solve the same problem: up to the geometry's predicted contact (the
+  // lattices) and never past the FEM's self-contact, beyond which the reference is not physical. Only
+  // when neither bounds it does the DEM's first pore-closing contact: in a rock's sphere model sub-voxel
+  // throats close almost at once (Berea: strain 0.002), which would leave no window at all.
+  double end = -1;
+  for (const auto& [pair, strain] : c.geometry.predicted_contact_strain) end = end < 0 ? strain : std::min(end, strain);
+  if (fem_self_contact_strain >= 0) end = end < 0 ? fem_self_contact_strain : std::min(end, fem_self_contact_strain);
+  return end < 0 ? dem_contact_strain : end;
+}
+
+ReferenceError estimate_reference_error(const Case& c, const PointDisplacements& reference, const PointDisplacements& coarse,
+                                        const fem::Result& coarse_result, double wall_s) {
+  const Metrics m = compare(coarse, reference, -1);
+  ReferenceError e;
+  e.coarse_rel_rms_uz = m.rel_rms_uz;
+  e.coarse_max_abs_uz = m.max_abs_uz;
+  // u_coarse - u_ref = C h^p (r^p - 1) when u_ref - u = C h^p: the reference's error is the difference over r^p - 1.
+  const double divisor = std::pow(c.reference_check.coarsening, c.reference_check.order) - 1.0;
+  e.rel_rms_uz = m.rel_rms_uz / divisor;
+  e.max_abs_uz = m.max_abs_uz / divisor;
+  e.coarse_cells = coarse_result.cells;
+  e.coarse_dofs = coarse_result.dofs;
+  e.wall_s = wall_s;
+  return e;
+}
+
+}  // namespace demfem::validation

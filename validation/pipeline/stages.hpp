@@ -1,0 +1,110 @@
+#pragma once
+// The stages `validate CASE` and `validate CASE --sweep` share (DESIGN.md §5-§6, issue 5): one cleaned
+// solid with its control points, a DEM model run on it, a FEM model run on it, and the comparison of
+// two models at the control points. Only rank 0 holds the sample and runs the DEM; the FEM stage is
+// collective over MPI.
+#include <array>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "demfem/fem/elasticity.hpp"
+#include "demfem/meshing/image_mesher.hpp"
+#include "demfem/meshing/self_contact.hpp"
+#include "demfem/meshing/solid_cleaning.hpp"
+#include "demfem/meshing/sphere_model.hpp"
+#include "demfem/validation/case.hpp"
+#include "demfem/validation/compare.hpp"
+#include "pipeline.hpp"
+
+namespace demfem::validation {
+
+/// Displacements at the evaluation points, u[point][strain], one entry per case strain (strain 0: zero).
+using PointSeries = std::vector<std::vector<std::array<double, 3>>>;
+
+/// What both models are built from and report on (rank 0).
+struct Sample {
+  meshing::VoxelImage solid;
+  meshing::SolidCleaningReport cleaning;
+  std::vector<ResolvedPoint> control_points;
+  std::vector<std::array<double, 3>> section_points;  // voxel centres on the section plane
+  /// Control points, then section points: the points both models report.
+  std::vector<std::array<double, 3>> evaluation_points() const;
+};
+
+/// Starts a run: applies --threads, writes the resolved case (the case document with --quick and --set
+/// applied) into the output folder on rank 0 and loads it on every rank. Collective.
+Case resolve_case(const ValidateOptions& options, std::string& resolved_path);
+
+/// Cleans the case's solid (the rule both models share) and resolves the points; prints a note for every
+/// control point moved out of the pore. Rank 0.
+Sample prepare_sample(const Case& c);
+
+struct DemModelRun {
+  meshing::SphereModelParams sphere_params;
+  std::size_t spheres = 0;
+  double volume_loss = 0;
+  nlohmann::json sphere_stats;  // the `spheres` command's statistics of this model
+  PointSeries u;
+  /// Strain of the first pore-closing contact: one whose path through the initial bond graph is more than
+  /// pore_closing_ratio times the spheres' distance (a pore closing, not two neighbours of one grain).
+  double pore_closing_strain = -1;
+  /// Two-point modulus over the comparison's linear window (Pa; NaN when the window is not covered).
+  double effective_modulus = std::numeric_limits<double>::quiet_NaN();
+  nlohmann::json summary;   // the DEM driver's run summary
+  double spheres_s = 0, dem_s = 0;
+  double wall_s() const { return spheres_s + dem_s; }
+};
+
+/// The sphere model of `params` on the sample and the DEM compression through every case strain, loaded
+/// between the planes z = 0 and z = nz. out_dir empty: no DEM files. Rank 0.
+DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const meshing::SphereModelParams& params,
+                          const Sample& sample, const std::string& out_dir, double modulus_window_end);
+
+struct FemModelRun {
+  meshing::ImageMeshOptions mesh_options;
+  meshing::ImageMeshReport mesh_report;
+  fem::Result result;
+  PointSeries u;  // every rank; the requested points only
+  /// Where the deformed solid first penetrates itself up to the largest case strain (rank 0, when asked):
+  /// beyond it the linear FEM solution is no longer physical (issue 5 §3).
+  std::optional<meshing::SelfContact> self_contact;
+  std::size_t surface_triangles = 0;
+  double mesh_s = 0, fem_s = 0, self_contact_s = 0;
+  double wall_s() const { return mesh_s + fem_s + self_contact_s; }
+};
+
+/// The case's [mesh] options with every size multiplied by scale.
+meshing::ImageMeshOptions scaled_mesh_options(const std::string& resolved_case, double scale);
+
+/// Meshes the sample (rank 0) and solves the case's FEM problem at `degree` (0: the case's) for every case
+/// strain at `points` (given on rank 0). vtu_dir empty: no ParaView output. find_self_contact: the
+/// displacement is also evaluated at every boundary vertex of the mesh and the first self-contact of
+/// the moving surface is searched. Collective.
+FemModelRun run_fem_model(const Case& c, const std::string& resolved_case, const meshing::ImageMeshOptions& mesh_options,
+                          int degree, const Sample& sample, std::vector<std::array<double, 3>> points, const std::string& vtu_dir,
+                          bool find_self_contact = false);
+
+/// The control-point part (the first sample.control_points.size() series) as a comparable model.
+PointDisplacements control_point_displacements(const Case& c, const Sample& sample, const PointSeries& u);
+
+/// End of the pre-contact window: the smaller of the geometry's predicted contact strains (the lattices)
+/// and the FEM's self-contact strain; the DEM's pore-closing strain when neither exists (negative
+/// arguments: none; a negative result: no contact, the window is everything).
+double pre_contact_window_end(const Case& c, double dem_contact_strain, double fem_self_contact_strain = -1);
+
+/// The FEM discretisation-error estimate of [reference_check]: the control-point discrepancy of a
+/// coarser solution against the reference, divided by coarsening^order - 1 (Richardson extrapolation).
+struct ReferenceError {
+  double coarse_rel_rms_uz = 0, coarse_max_abs_uz = 0;  // coarse mesh against the reference
+  double rel_rms_uz = 0, max_abs_uz = 0;                // the estimated error of the reference
+  std::size_t coarse_cells = 0, coarse_dofs = 0;
+  double wall_s = 0;
+};
+ReferenceError estimate_reference_error(const Case& c, const PointDisplacements& reference, const PointDisplacements& coarse,
+                                        const fem::Result& coarse_result, double wall_s);
+
+}  // namespace demfem::validation
