@@ -138,7 +138,7 @@ TEST(Validate, PointInPoreIsMovedAndReportedAndPoissonRatioReachesTheFem) {
 TEST(Validate, ClampedPlatesReachBothModelsAndStiffenThem) {
   const fs::path dir = scratch("clamped");
   const std::string file = tiny_case(dir);
-  const std::string quiet = " --set reference_check.coarsening=0";
+  const std::string quiet = " --set reference_check.mesh_scale=0";
   const Result roller = run(file + " --out " + (dir / "roller").string() + quiet);
   const Result clamped = run(file + " --out " + (dir / "clamped").string() + quiet + " --set 'loading.boundary=\"clamped\"'");
   ASSERT_LE(roller.status, 1) << roller.output;
@@ -211,8 +211,8 @@ TEST(Validate, SweepJudgesEveryRunAgainstTheFinestFemAndAgreesWithValidate) {
   const auto summary = demfem::read_json((dir / "single" / "summary.json").string());
   EXPECT_NEAR(error.at("DEM eps 0.9 r_max 4.5 r_min 1"), summary["metrics"]["rel_rms_uz"].get<double>(), 1e-12);
   const auto& check = summary["fem"]["discretisation_error"];
-  EXPECT_NEAR(error.at("FEM P2 mesh x1.5"), check["coarse_vs_reference_rel_rms_uz"].get<double>(), 1e-12);
-  EXPECT_NEAR(check["rel_rms_uz"].get<double>(), check["coarse_vs_reference_rel_rms_uz"].get<double>() / 1.25, 1e-12);
+  EXPECT_NEAR(error.at("FEM P2 mesh x1.5"), check["check_vs_reference_rel_rms_uz"].get<double>(), 1e-12);
+  EXPECT_NEAR(check["rel_rms_uz"].get<double>(), check["check_vs_reference_rel_rms_uz"].get<double>() / 1.25, 1e-12);
   EXPECT_TRUE(check.contains("converged"));
   // The cheapest DEM within the tolerance is the one the sweep names.
   const auto picked = demfem::read_json((dir / "sweep" / "sweep.json").string());

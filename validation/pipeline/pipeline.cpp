@@ -151,19 +151,19 @@ int validate_case(const ValidateOptions& options) {
       dem = run_dem_model(c, resolved, c.spheres, sample, out + "/dem", dem_window);
     });
 
-  // FEM at the same strains and points (every rank), then the reference's own error on a coarser mesh.
+  // FEM at the same strains and points (every rank), then the reference's own error on the check mesh.
   const FemModelRun fem = run_fem_model(c, resolved, scaled_mesh_options(resolved, 1.0), 0, sample, sample.evaluation_points(), out + "/fem",
                                        /*find_self_contact=*/true);
   stage_s["mesh"] = fem.mesh_s;
   stage_s["fem"] = fem.fem_s;
   std::vector<std::array<double, 3>> control_xyz;
   for (const ResolvedPoint& p : sample.control_points) control_xyz.push_back(p.point.xyz);
-  const bool check_reference = c.reference_check.coarsening > 0;
-  FemModelRun coarse;
+  const bool check_reference = c.reference_check.mesh_scale > 0;
+  FemModelRun check;
   if (check_reference) {
-    std::cout << (root ? fmt::format("reference check: the FEM again on a {}x coarser mesh\n", c.reference_check.coarsening) : "");
-    coarse = run_fem_model(c, resolved, scaled_mesh_options(resolved, c.reference_check.coarsening), 0, sample, control_xyz, "");
-    stage_s["reference_check"] = coarse.wall_s();
+    std::cout << (root ? fmt::format("reference check: the FEM again with mesh sizes x{}\n", c.reference_check.mesh_scale) : "");
+    check = run_fem_model(c, resolved, scaled_mesh_options(resolved, c.reference_check.mesh_scale), 0, sample, control_xyz, "");
+    stage_s["reference_check"] = check.wall_s();
   }
   fem::on_root_then_share([&] { dem_task.wait(); });  // a DEM error reaches every rank
   stage_s["spheres"] = dem.spheres_s;
@@ -195,15 +195,15 @@ int validate_case(const ValidateOptions& options) {
   // The reference must be converged to a tenth of the tolerance it judges (issue 5 §2).
   nlohmann::json reference_error = nullptr;
   if (check_reference) {
-    const ReferenceError e = estimate_reference_error(c, fem_u, control_point_displacements(c, sample, coarse.u), coarse.result,
-                                                      coarse.wall_s());
-    reference_error = {{"method", fmt::format("P{} on a {}x coarser mesh, Richardson with order {}", coarse.result.degree,
-                                              c.reference_check.coarsening, c.reference_check.order)},
+    const ReferenceError e = estimate_reference_error(c, fem_u, control_point_displacements(c, sample, check.u), check.result,
+                                                      check.wall_s());
+    reference_error = {{"method", fmt::format("P{} with mesh sizes x{}, Richardson with order {}", check.result.degree,
+                                              c.reference_check.mesh_scale, c.reference_check.order)},
                        {"rel_rms_uz", e.rel_rms_uz},
                        {"max_abs_uz", e.max_abs_uz},
-                       {"coarse_vs_reference_rel_rms_uz", e.coarse_rel_rms_uz},
-                       {"coarse_cells", e.coarse_cells},
-                       {"coarse_dofs", e.coarse_dofs},
+                       {"check_vs_reference_rel_rms_uz", e.check_rel_rms_uz},
+                       {"check_cells", e.check_cells},
+                       {"check_dofs", e.check_dofs},
                        {"wall_s", e.wall_s}};
     if (tol.rel_rms_uz >= 0) {
       reference_error["limit"] = 0.1 * tol.rel_rms_uz;

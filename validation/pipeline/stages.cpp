@@ -224,18 +224,19 @@ double pre_contact_window_end(const Case& c, double dem_contact_strain, double f
   return end < 0 ? dem_contact_strain : end;
 }
 
-ReferenceError estimate_reference_error(const Case& c, const PointDisplacements& reference, const PointDisplacements& coarse,
-                                        const fem::Result& coarse_result, double wall_s) {
-  const Metrics m = compare(coarse, reference, -1);
+ReferenceError estimate_reference_error(const Case& c, const PointDisplacements& reference, const PointDisplacements& check,
+                                        const fem::Result& check_result, double wall_s) {
+  const Metrics m = compare(check, reference, -1);
   ReferenceError e;
-  e.coarse_rel_rms_uz = m.rel_rms_uz;
-  e.coarse_max_abs_uz = m.max_abs_uz;
-  // u_coarse - u_ref = C h^p (r^p - 1) when u_ref - u = C h^p: the reference's error is the difference over r^p - 1.
-  const double divisor = std::pow(c.reference_check.coarsening, c.reference_check.order) - 1.0;
+  e.check_rel_rms_uz = m.rel_rms_uz;
+  e.check_max_abs_uz = m.max_abs_uz;
+  // u_check - u_ref = C h^p (r^p - 1) when u_ref - u = C h^p: the reference's error is the difference
+  // over |r^p - 1|, for a coarser (r > 1) or a finer (r < 1) check mesh alike.
+  const double divisor = std::abs(std::pow(c.reference_check.mesh_scale, c.reference_check.order) - 1.0);
   e.rel_rms_uz = m.rel_rms_uz / divisor;
   e.max_abs_uz = m.max_abs_uz / divisor;
-  e.coarse_cells = coarse_result.cells;
-  e.coarse_dofs = coarse_result.dofs;
+  e.check_cells = check_result.cells;
+  e.check_dofs = check_result.dofs;
   e.wall_s = wall_s;
   return e;
 }

@@ -97,14 +97,16 @@ PointDisplacements control_point_displacements(const Case& c, const Sample& samp
 double pre_contact_window_end(const Case& c, double dem_contact_strain, double fem_self_contact_strain = -1);
 
 /// The FEM discretisation-error estimate of [reference_check]: the control-point discrepancy of a
-/// coarser solution against the reference, divided by coarsening^order - 1 (Richardson extrapolation).
+/// solution on the check mesh against the reference, divided by |mesh_scale^order - 1| (Richardson
+/// extrapolation; a finer check mesh gives the more trustworthy estimate where the coarse one is not yet
+/// in the asymptotic range).
 struct ReferenceError {
-  double coarse_rel_rms_uz = 0, coarse_max_abs_uz = 0;  // coarse mesh against the reference
+  double check_rel_rms_uz = 0, check_max_abs_uz = 0;  // check mesh against the reference
   double rel_rms_uz = 0, max_abs_uz = 0;                // the estimated error of the reference
-  std::size_t coarse_cells = 0, coarse_dofs = 0;
+  std::size_t check_cells = 0, check_dofs = 0;
   double wall_s = 0;
 };
-ReferenceError estimate_reference_error(const Case& c, const PointDisplacements& reference, const PointDisplacements& coarse,
-                                        const fem::Result& coarse_result, double wall_s);
+ReferenceError estimate_reference_error(const Case& c, const PointDisplacements& reference, const PointDisplacements& check,
+                                        const fem::Result& check_result, double wall_s);
 
 }  // namespace demfem::validation

@@ -96,7 +96,7 @@ int validate_sweep(const ValidateOptions& options) {
   const std::size_t runs = scales.size() * degrees.size() + sweep.spheres.size();
   for (double scale : scales)
     for (int degree : degrees) {
-      if (root) std::cout << fmt::format("sweep {}/{}: FEM P{} at mesh scale {}\n", rows.size() + 1, runs, degree, scale);
+      if (root) std::cout << fmt::format("sweep {}/{}: FEM P{} at mesh scale {}", rows.size() + 1, runs, degree, scale) << std::endl;
       const FemModelRun fem = run_fem_model(c, resolved, scaled_mesh_options(resolved, scale), degree, sample, control_xyz, "");
       SweepRow row;
       row.model = "FEM";
@@ -119,7 +119,7 @@ int validate_sweep(const ValidateOptions& options) {
   for (std::size_t k = 0; k < rows.size(); ++k)
     rows[k].metrics = compare(control_point_displacements(c, sample, fem_u[k]), reference_u, predicted_window);
   for (const meshing::SphereModelParams& spheres : sweep.spheres) {
-    std::cout << fmt::format("sweep {}/{}: DEM {}\n", rows.size() + 1, runs, sphere_label(spheres));
+    std::cout << fmt::format("sweep {}/{}: DEM {}", rows.size() + 1, runs, sphere_label(spheres)) << std::endl;
     const DemModelRun dem = run_dem_model(c, resolved, spheres, sample, "", predicted_window < 0 ? c.loading.strains.back() : predicted_window);
     SweepRow row;
     row.model = "DEM";

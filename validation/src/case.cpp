@@ -148,11 +148,11 @@ ReferenceCheck read_reference_check(const toml::table* table) {
   ReferenceCheck check;
   if (!table) return check;
   TableReader r(*table, "reference_check");
-  check.coarsening = r.number("coarsening", check.coarsening);
+  check.mesh_scale = r.number("mesh_scale", check.mesh_scale);
   check.order = r.number("order", check.order);
   r.reject_unknown();
-  if (check.coarsening != 0 && check.coarsening <= 1)
-    throw InputError("reference_check.coarsening must be above 1 (or 0: no check)");
+  if (check.mesh_scale < 0 || check.mesh_scale == 1)
+    throw InputError("reference_check.mesh_scale must be positive and not 1 (or 0: no check)");
   require_positive("reference_check.order", check.order);
   return check;
 }

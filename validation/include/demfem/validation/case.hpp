@@ -50,10 +50,11 @@ struct SectionSpec {
 };
 
 /// [reference_check]: the FEM discretisation-error estimate stated in every summary (issue 5 §2). The
-/// reference is solved again on a mesh `coarsening` times coarser in every size; the difference at the
-/// control points, divided by coarsening^order - 1 (Richardson), estimates the reference's own error.
+/// reference is solved again on a mesh whose sizes are `mesh_scale` times the case's (above 1 coarser, below
+/// 1 finer); the difference at the control points, divided by |mesh_scale^order - 1| (Richardson),
+/// estimates the reference's own error.
 struct ReferenceCheck {
-  double coarsening = 1.5;             // > 1; 0 = no check
+  double mesh_scale = 1.5;             // > 0 and not 1; 0 = no check
   double order = 2;                    // convergence order assumed for the point displacements (> 0)
 };
 
