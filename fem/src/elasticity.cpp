@@ -279,6 +279,76 @@ KspResult solve_with_petsc(PETScWrappers::MPI::SparseMatrix& matrix, PETScWrappe
   return result;
 }
 
+/// Roller plates leave each component free to translate in x and y and to turn about z; the pins fixed
+/// those modes at two vertices, an arbitrary choice that shows in u_x and u_y. This shifts every
+/// component by the in-plane rigid motion with zero mean translation and zero mean rotation over its
+/// volume (the least-squares fit of a rigid in-plane motion), the state a free body with no net lateral
+/// momentum keeps, as the DEM's does. u_z, strains, stresses and the reaction do not change.
+void remove_in_plane_rigid_motion(const DoFHandler<3>& dof, const Mapping<3>& mapping, const Quadrature<3>& quadrature,
+                                  const ComponentSupport& support, const IndexSet& owned, const IndexSet& relevant,
+                                  PETScWrappers::MPI::Vector& solution, MPI_Comm comm) {
+  PETScWrappers::MPI::Vector ghosted(owned, relevant, comm);
+  ghosted = solution;
+  // Per component: volume, first and second moments of x and y, mean u_x and u_y, and the moment of
+  // rotation int (x u_y - y u_x).
+  enum { kVolume, kX, kY, kR2, kUx, kUy, kTurn, kMoments };
+  std::vector<double> moments(kMoments * support.count, 0.0);
+  FEValues<3> values(mapping, dof.get_fe(), quadrature, update_values | update_quadrature_points | update_JxW_values);
+  const FEValuesExtractors::Vector displacement(0);
+  std::vector<Tensor<1, 3>> u(quadrature.size());
+  for (const auto& cell : dof.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
+    values.reinit(cell);
+    values[displacement].get_function_values(ghosted, u);
+    double* m = &moments[kMoments * support.of_tet[cell->id().get_coarse_cell_id()]];
+    for (unsigned q = 0; q < quadrature.size(); ++q) {
+      const Point<3>& x = values.quadrature_point(q);
+      const double w = values.JxW(q);
+      m[kVolume] += w, m[kX] += w * x[0], m[kY] += w * x[1], m[kR2] += w * (x[0] * x[0] + x[1] * x[1]);
+      m[kUx] += w * u[q][0], m[kUy] += w * u[q][1], m[kTurn] += w * (x[0] * u[q][1] - x[1] * u[q][0]);
+    }
+  }
+  Utilities::MPI::sum(moments, comm, moments);
+  struct Motion {
+    double cx, cy, tx, ty, omega;
+  };
+  std::vector<Motion> motion(support.count);
+  for (std::size_t c = 0; c < support.count; ++c) {
+    const double* m = &moments[kMoments * c];
+    if (!(m[kVolume] > 0)) continue;
+    Motion& r = motion[c];
+    r.cx = m[kX] / m[kVolume], r.cy = m[kY] / m[kVolume];
+    r.tx = m[kUx] / m[kVolume], r.ty = m[kUy] / m[kVolume];
+    const double polar = m[kR2] - m[kVolume] * (r.cx * r.cx + r.cy * r.cy);                // int |x - c|^2
+    const double turn = m[kTurn] - r.cx * m[kUy] + r.cy * m[kUx];                            // int (x-c) x u . e_z
+    r.omega = polar > 0 ? turn / polar : 0.0;
+  }
+  // Subtract u_r = (t_x - omega (y - c_y), t_y + omega (x - c_x)) at every owned x and y DoF (node-blocked
+  // numbering: the component is the index mod 3), exact for the nodal interpolant of a linear field.
+  FEValues<3> at_support(mapping, dof.get_fe(), Quadrature<3>(dof.get_fe().get_unit_support_points()), update_quadrature_points);
+  std::vector<types::global_dof_index> dofs(dof.get_fe().n_dofs_per_cell());
+  std::vector<char> done(owned.n_elements(), 0);
+  std::vector<types::global_dof_index> indices;
+  std::vector<double> corrections;
+  const types::global_dof_index first = *owned.begin();
+  for (const auto& cell : dof.active_cell_iterators()) {
+    if (!cell->is_locally_owned()) continue;
+    at_support.reinit(cell);
+    cell->get_dof_indices(dofs);
+    const Motion& r = motion[support.of_tet[cell->id().get_coarse_cell_id()]];
+    for (unsigned i = 0; i < dofs.size(); ++i) {
+      const unsigned component = static_cast<unsigned>(dofs[i] % 3);
+      if (component == 2 || !owned.is_element(dofs[i]) || done[dofs[i] - first]) continue;
+      done[dofs[i] - first] = 1;
+      const Point<3>& x = at_support.quadrature_point(i);
+      indices.push_back(dofs[i]);
+      corrections.push_back(component == 0 ? -(r.tx - r.omega * (x[1] - r.cy)) : -(r.ty + r.omega * (x[0] - r.cx)));
+    }
+  }
+  solution.add(indices, corrections);
+  solution.compress(VectorOperation::add);
+}
+
 }  // namespace
 
 const char* loading_name(Loading loading) { return loading == Loading::roller_roller ? "roller" : "clamped"; }
@@ -443,6 +513,10 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
   result.stage_seconds["solve_amg_setup_s"] = ksp.setup_s;
   result.stage_seconds["solve_cg_s"] = ksp.solve_s;
   constraints.distribute(solution);
+  if (problem.loading == Loading::roller_roller)
+    // x u_y has degree p + 1: QGaussSimplex(p + 1) integrates it exactly.
+    remove_in_plane_rigid_motion(dof, mapping, QGaussSimplex<3>(static_cast<unsigned>(problem.degree) + 1), support, owned,
+                                 relevant, solution, comm);
   PETScWrappers::MPI::Vector displacement(owned, relevant, comm);
   displacement = solution;
   stage("solve_s");

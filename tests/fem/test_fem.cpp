@@ -47,8 +47,8 @@ Problem solid_box_problem(int degree) {
 class PatchTest : public ::testing::TestWithParam<int> {};
 
 // A linear displacement field is reproduced exactly: under roller-roller loading the exact
-// solution of a homogeneous box is u = (nu*eps*(x - x_A), nu*eps*(y - y_A), -eps*z), reaction
-// -E*eps*A.
+// solution of a homogeneous box, centred in x and y, is u = (nu*eps*(x - x_c), nu*eps*(y - y_c), -eps*z)
+// with c the centre of the box, reaction -E*eps*A.
 TEST_P(PatchTest, SolidBoxRollerIsExact) {
   const TetMesh mesh = distorted(structured_box_mesh({3, 3, 4}, {3, 3, 4}), 0.2, 7);
   const Problem problem = solid_box_problem(GetParam());
@@ -60,7 +60,7 @@ TEST_P(PatchTest, SolidBoxRollerIsExact) {
   ASSERT_EQ(r.reaction_force.size(), 2u);
   EXPECT_NEAR(r.reaction_force[0], -2.0 * 0.01 * 9.0, 1e-10);
   EXPECT_NEAR(r.reaction_force[1], -2.0 * 0.02 * 9.0, 1e-10);
-  // The pin A sits at the bottom centre (1.5, 1.5, 0) of this mesh.
+  // The centre of this box is (1.5, 1.5).
   const double nu = problem.material.poisson_ratio;
   ASSERT_EQ(r.points.size(), problem.points.size());
   for (const auto& p : r.points) {
@@ -74,6 +74,26 @@ TEST_P(PatchTest, SolidBoxRollerIsExact) {
   }
   EXPECT_GT(r.iterations, 0);
   EXPECT_LT(r.relative_residual, 1e-11);
+}
+
+// The pins sit wherever the mesh has a vertex; the lateral displacement must not depend on that choice.
+// On a 3 x 2 box of unit hexes the bottom centre (1.5, 1) is no vertex, so the pin lies off the centre,
+// yet the reported field has zero mean in-plane translation and rotation: u = nu eps (x - 1.5, y - 1).
+TEST_P(PatchTest, LateralFieldIsCentredWhereverThePinsSit) {
+  const TetMesh mesh = structured_box_mesh({3, 2, 4}, {3, 2, 4});
+  Problem problem = solid_box_problem(GetParam());
+  problem.points = {{0.2, 0.3, 3.5}, {2.9, 1.7, 0.5}, {1.5, 1.0, 2.0}};
+  const Result r = solve(mesh, problem);
+  ASSERT_FALSE(r.pins.empty());
+  EXPECT_GT(std::abs(r.pins[0].xyz[0] - 1.5) + std::abs(r.pins[0].xyz[1] - 1.0), 0.1) << "the pin should be off-centre";
+  const double nu = problem.material.poisson_ratio;
+  for (const auto& p : r.points)
+    for (std::size_t s = 0; s < problem.strains.size(); ++s) {
+      const double eps = problem.strains[s];
+      EXPECT_NEAR(p.displacement[s][0], nu * eps * (p.point[0] - 1.5), 1e-11);
+      EXPECT_NEAR(p.displacement[s][1], nu * eps * (p.point[1] - 1.0), 1e-11);
+      EXPECT_NEAR(p.displacement[s][2], -eps * p.point[2], 1e-11);
+    }
 }
 
 INSTANTIATE_TEST_SUITE_P(P1AndP2, PatchTest, ::testing::Values(1, 2));
@@ -217,8 +237,7 @@ TEST(Convergence, BallPoreControlPointsConverge) {
     return solve(mesh_at(h), problem);
   };
   const Result reference = solve_at(1.0, 2);
-  // u_z only: u_x and u_y are defined up to the pinned rigid modes, and the pin vertices move
-  // by O(h) from mesh to mesh, which would add an O(h) rigid translation to the comparison.
+  // u_z only, the component validate judges (u_x and u_y are centred on each mesh's own volume).
   double scale = 0;
   for (const auto& p : reference.points) scale = std::max(scale, std::abs(p.displacement[0][2]));
   const auto error = [&](const Result& r) {
