@@ -142,7 +142,8 @@ int validate_case(const ValidateOptions& options) {
   // every core but the one rank 0's FEM uses, unless --threads says otherwise.
   DemModelRun dem;
   BackgroundTask dem_task;
-  const double dem_window = pre_contact_window_end(c, -1) < 0 ? strains.back() : pre_contact_window_end(c, -1);
+  const double predicted_window = pre_contact_window_end(c, -1);
+  const double dem_window = predicted_window < 0 ? strains.back() : predicted_window;
   if (root)
     dem_task.start([&] {
 #ifdef _OPENMP
@@ -152,8 +153,8 @@ int validate_case(const ValidateOptions& options) {
     });
 
   // FEM at the same strains and points (every rank), then the reference's own error on the check mesh.
-  const FemModelRun fem = run_fem_model(c, resolved, scaled_mesh_options(resolved, 1.0), 0, sample, sample.evaluation_points(), out + "/fem",
-                                       /*find_self_contact=*/true);
+  const FemModelRun fem = solve_fem_model(c, resolved, mesh_sample(sample, scaled_mesh_options(resolved, 1.0)), 0,
+                                         sample.evaluation_points(), out + "/fem", /*find_self_contact=*/true);
   stage_s["mesh"] = fem.mesh_s;
   stage_s["fem"] = fem.fem_s;
   std::vector<std::array<double, 3>> control_xyz;
@@ -162,7 +163,8 @@ int validate_case(const ValidateOptions& options) {
   FemModelRun check;
   if (check_reference) {
     std::cout << (root ? fmt::format("reference check: the FEM again with mesh sizes x{}\n", c.reference_check.mesh_scale) : "");
-    check = run_fem_model(c, resolved, scaled_mesh_options(resolved, c.reference_check.mesh_scale), 0, sample, control_xyz, "");
+    check = solve_fem_model(c, resolved, mesh_sample(sample, scaled_mesh_options(resolved, c.reference_check.mesh_scale)), 0,
+                            control_xyz, "");
     stage_s["reference_check"] = check.wall_s();
   }
   fem::on_root_then_share([&] { dem_task.wait(); });  // a DEM error reaches every rank

@@ -144,23 +144,31 @@ meshing::ImageMeshOptions scaled_mesh_options(const std::string& resolved_case, 
   return options;
 }
 
-FemModelRun run_fem_model(const Case& c, const std::string& resolved_case, const meshing::ImageMeshOptions& mesh_options,
-                          int degree, const Sample& sample, std::vector<std::array<double, 3>> points, const std::string& vtu_dir,
-                          bool find_self_contact) {
-  FemModelRun outcome;
-  outcome.mesh_options = mesh_options;
-  meshing::TetMesh mesh;
-  meshing::BoundarySurface surface;
-  const std::size_t requested_points = points.size();
+SampleMesh mesh_sample(const Sample& sample, const meshing::ImageMeshOptions& options) {
+  SampleMesh out;
+  out.options = options;
   fem::on_root_then_share([&] {
     const double t = wall_seconds();
-    mesh = meshing::mesh_image(sample.solid, mesh_options, &outcome.mesh_report);
-    outcome.mesh_s = wall_seconds() - t;
-    if (!find_self_contact) return;
+    out.mesh = meshing::mesh_image(sample.solid, options, &out.report);
+    out.mesh_s = wall_seconds() - t;
+  });
+  fem::broadcast_mesh(out.mesh);
+  return out;
+}
+
+FemModelRun solve_fem_model(const Case& c, const std::string& resolved_case, const SampleMesh& sample_mesh, int degree,
+                            std::vector<std::array<double, 3>> points, const std::string& vtu_dir, bool find_self_contact) {
+  FemModelRun outcome;
+  outcome.mesh_options = sample_mesh.options;
+  outcome.mesh_report = sample_mesh.report;
+  outcome.mesh_s = sample_mesh.mesh_s;
+  const meshing::TetMesh& mesh = sample_mesh.mesh;
+  meshing::BoundarySurface surface;
+  const std::size_t requested_points = points.size();
+  if (find_self_contact && fem::MpiSession::rank() == 0) {
     surface = meshing::boundary_surface(mesh);
     for (std::size_t v : surface.mesh_vertices) points.push_back(mesh.vertices[v]);
-  });
-  fem::broadcast_mesh(mesh);
+  }
 
   const double t = wall_seconds();
   fem::Problem problem;

@@ -80,13 +80,21 @@ struct FemModelRun {
 /// The case's [mesh] options with every size multiplied by scale.
 meshing::ImageMeshOptions scaled_mesh_options(const std::string& resolved_case, double scale);
 
-/// Meshes the sample (rank 0) and solves the case's FEM problem at `degree` (0: the case's) for every case
-/// strain at `points` (given on rank 0). vtu_dir empty: no ParaView output. find_self_contact: the
-/// displacement is also evaluated at every boundary vertex of the mesh and the first self-contact of
-/// the moving surface is searched. Collective.
-FemModelRun run_fem_model(const Case& c, const std::string& resolved_case, const meshing::ImageMeshOptions& mesh_options,
-                          int degree, const Sample& sample, std::vector<std::array<double, 3>> points, const std::string& vtu_dir,
-                          bool find_self_contact = false);
+/// The CGAL mesh of the sample's solid, meshed on rank 0 and held by every rank.
+struct SampleMesh {
+  meshing::TetMesh mesh;
+  meshing::ImageMeshOptions options;
+  meshing::ImageMeshReport report;
+  double mesh_s = 0;  // rank 0
+};
+SampleMesh mesh_sample(const Sample& sample, const meshing::ImageMeshOptions& options);  // collective
+
+/// Solves the case's FEM problem on the mesh at `degree` (0: the case's) for every case strain at `points`
+/// (given on rank 0). vtu_dir empty: no ParaView output. find_self_contact: the displacement is also
+/// evaluated at every boundary vertex of the mesh and the first self-contact of the moving surface is
+/// searched. The run's wall time includes the mesh's. Collective.
+FemModelRun solve_fem_model(const Case& c, const std::string& resolved_case, const SampleMesh& sample_mesh, int degree,
+                            std::vector<std::array<double, 3>> points, const std::string& vtu_dir, bool find_self_contact = false);
 
 /// The control-point part (the first sample.control_points.size() series) as a comparable model.
 PointDisplacements control_point_displacements(const Case& c, const Sample& sample, const PointSeries& u);

@@ -94,10 +94,12 @@ int validate_sweep(const ValidateOptions& options) {
   std::vector<SweepRow> rows;
   std::vector<PointSeries> fem_u;
   const std::size_t runs = scales.size() * degrees.size() + sweep.spheres.size();
-  for (double scale : scales)
+  for (double scale : scales) {
+    // One mesh for every degree; each run's wall time still counts the meshing it needs.
+    const SampleMesh mesh = mesh_sample(sample, scaled_mesh_options(resolved, scale));
     for (int degree : degrees) {
       if (root) std::cout << fmt::format("sweep {}/{}: FEM P{} at mesh scale {}", rows.size() + 1, runs, degree, scale) << std::endl;
-      const FemModelRun fem = run_fem_model(c, resolved, scaled_mesh_options(resolved, scale), degree, sample, control_xyz, "");
+      const FemModelRun fem = solve_fem_model(c, resolved, mesh, degree, control_xyz, "");
       SweepRow row;
       row.model = "FEM";
       row.label = fmt::format("P{} mesh x{}", degree, scale);
@@ -110,6 +112,7 @@ int validate_sweep(const ValidateOptions& options) {
       rows.push_back(row);
       fem_u.push_back(fem.u);
     }
+  }
   const std::size_t reference = rows.size() - 1;
   rows[reference].reference = true;
   if (!root) return kExitOk;
