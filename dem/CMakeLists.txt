@@ -6,3 +6,8 @@ target_include_directories(demfem_dem PUBLIC include)
 target_link_libraries(demfem_dem PUBLIC demfem_common Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE CLI11::CLI11 PkgConfig::TOMLPP)
 demfem_warnings(demfem_dem)
 
+# The force pass runs the contact laws on SIMD packs (dem/src/system.cpp): build the engine for the widest
+# vectors of the machine it is built on. fp-contract=off keeps every pack width (and the scalar wall laws)
+# bit-identical, so results do not depend on the instruction set either.
+set(DEMFEM_DEM_ARCH_FLAGS "-march=native" CACHE STRING "Target flags of the DEM engine (Release)")
+target_compile_options(demfem_dem PRIVATE $<$<CONFIG:Release>:${DEMFEM_DEM_ARCH_FLAGS}> -ffp-contract=off)

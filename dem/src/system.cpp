@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <experimental/simd>
 #include <istream>
 #include <limits>
+#include <omp.h>
 #include <ostream>
 
 #include "binary_io.hpp"
@@ -21,69 +23,126 @@ constexpr std::int64_t kParallelThreshold = 4096;
 /// Contact point and relative motion of two spheres (dem-model.md §1.1, §1.4): the contact point lies
 /// in the middle of the gap, lever arms r_1 = a_1 n and r_2 = -a_2 n with a = R + g/2, so the relative
 /// contact velocity is v_2 - v_1 - (a_2 omega_2 + a_1 omega_1) x n and the torque of a contact force F
-/// is -a (n x F) on either piece.
+/// is -a (n x F) on either piece. T is double (walls) or a pack of interactions (spheres).
+template <class T>
 struct PairGeometry {
-  ContactMotion motion;
-  double arm_first = 0, arm_second = 0;
+  ContactMotionT<T> motion;
+  T arm_first = 0, arm_second = 0;
 
   /// n x F for a force F on piece 2: the torques about the centres are -a_1 (n x F) and -a_2 (n x F).
-  Vec3 lever(const Vec3& force) const { return cross(motion.normal, force); }
+  Vec3T<T> lever(const Vec3T<T>& force) const { return cross(motion.normal, force); }
 };
 
-inline __attribute__((always_inline)) PairGeometry pair_geometry(const Particles& p, std::size_t i, std::size_t j,
-                                                                 const Vec3& branch, double distance,
-                                                                 double inverse_distance, const Vec3& previous_normal,
-                                                                 double dt) {
-  PairGeometry g;
-  const Vec3 normal = branch * inverse_distance;
-  const double gap = distance - p.radius[i] - p.radius[j];
-  g.arm_first = p.radius[i] + 0.5 * gap;
-  g.arm_second = p.radius[j] + 0.5 * gap;
-  const Vec3& wi = p.angular_velocity[i];
-  const Vec3& wj = p.angular_velocity[j];
-  const Vec3 velocity = p.velocity[j] - p.velocity[i] - cross(g.arm_second * wj + g.arm_first * wi, normal);
-  g.motion = ContactMotion::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt);
-  return g;
-}
+// The force pass runs every sphere-sphere interaction law on a pack of kLanes interactions at once
+// (vec3.hpp): packed lanes do exactly the arithmetic of the scalar law, in the same order, so results
+// are bit-identical to a scalar pass and independent of the pack width and the thread count.
+namespace stdx = std::experimental;
+using Lane = stdx::native_simd<double>;
+using LaneMask = Lane::mask_type;
+using LaneVec = Vec3T<Lane>;
+constexpr int kLanes = static_cast<int>(Lane::size());
 
-/// Branch vectors, centre distances and their inverses of a run of pairs, computed ahead of the force laws:
-/// the square roots and divisions of consecutive pairs are independent, so they overlap (or vectorise)
-/// instead of heading each pair's dependency chain. Entry t belongs to interaction first + t.
-constexpr int kPairBatch = 16;
-/// How many piece-2 loads ahead the gather of pass 2 prefetches.
-constexpr std::int32_t kGatherLookahead = 8;
-struct PairBatch {
-  Vec3 branch[kPairBatch];
-  double distance2[kPairBatch], distance[kPairBatch], inverse[kPairBatch];
+/// Lane t = value(t) for t < kLanes (built in registers, one insert per lane).
+template <class Value>
+Lane pack(Value value) {
+  return Lane([&](auto t) { return value(static_cast<int>(t)); });
+}
+template <class Value>
+LaneVec pack_vec(Value value) {
+  return {pack([&](int t) { return value(t).x; }), pack([&](int t) { return value(t).y; }),
+          pack([&](int t) { return value(t).z; })};
+}
+template <class Value>
+LaneMask pack_mask(Value value) {
+  return pack([&](int t) { return value(t) ? 1.0 : 0.0; }) != 0.0;
+}
+/// The lanes of a packed vector, one Vec3 each.
+struct Unpacked {
+  alignas(stdx::memory_alignment_v<Lane>) double v[3][kLanes];
+  explicit Unpacked(const LaneVec& u) {
+    u.x.copy_to(v[0], stdx::vector_aligned);
+    u.y.copy_to(v[1], stdx::vector_aligned);
+    u.z.copy_to(v[2], stdx::vector_aligned);
+  }
+  Vec3 operator[](int t) const { return {v[0][t], v[1][t], v[2][t]}; }
+};
+struct UnpackedLane {
+  alignas(stdx::memory_alignment_v<Lane>) double v[kLanes];
+  explicit UnpackedLane(const Lane& u) { u.copy_to(v, stdx::vector_aligned); }
+  double operator[](int t) const { return v[t]; }
+};
+
+/// The interactions of one pack: lane t holds interaction first + t for t < count. Columns are loaded and
+/// stored only in those lanes; gathers through index(t) repeat the last interaction in the lanes past the
+/// end (their results are computed and dropped).
+struct PackIndex {
   std::int32_t first = 0;
   int count = 0;
+  LaneMask active;
 
-  /// Starts over at interaction `begin`. Constructing a batch zeroes its arrays, so each thread builds one
-  /// and restarts it for every run of interactions.
-  void start(std::int32_t begin) {
-    first = begin;
-    count = 0;
+  PackIndex(std::int32_t first_interaction, int interactions)
+      : first(first_interaction), count(interactions), active([&] {
+          Lane lane([](auto t) { return static_cast<double>(t); });
+          return lane < static_cast<double>(interactions);
+        }()) {}
+  std::int32_t operator[](int t) const { return first + std::min(t, count - 1); }
+
+  Lane load(const std::vector<double>& column) const {
+    Lane v = 0.0;
+    where(active, v).copy_from(column.data() + first, stdx::element_aligned);
+    return v;
   }
-
-  /// Measures the next run of interactions before `end` (key_of(e) names the pair of interaction e); false
-  /// when none is left.
-  template <class KeyOf>
-  bool next(const DemSystem& system, std::int32_t end, KeyOf key_of) {
-    first += count;
-    count = std::min(kPairBatch, end - first);
-    for (int t = 0; t < count; ++t) {
-      branch[t] = system.branch(key_of(first + t));
-      distance2[t] = norm2(branch[t]);
-    }
-    for (int t = 0; t < count; ++t) distance[t] = std::sqrt(distance2[t]);
-    for (int t = 0; t < count; ++t) inverse[t] = 1.0 / distance[t];
-    return count > 0;
+  LaneVec load(const Vec3Column& column) const { return {load(column.x), load(column.y), load(column.z)}; }
+  void store(const Lane& v, std::vector<double>& column) const {
+    where(active, v).copy_to(column.data() + first, stdx::element_aligned);
+  }
+  void store(const LaneVec& v, Vec3Column& column) const {
+    store(v.x, column.x), store(v.y, column.y), store(v.z, column.z);
   }
 };
 
+/// Packed geometry of sphere pairs with their branch vectors, from the spheres' packed state.
+struct PackedPair {
+  LaneVec branch;
+  Lane distance2, distance, gap;
+  Lane radius_first, radius_second;
+
+  template <class KeyOf>
+  PackedPair(const DemSystem& system, const PackIndex& index, KeyOf key_of) {
+    const Particles& p = system.particles();
+    branch = pack_vec([&](int t) { return system.branch(key_of(index[t])); });
+    radius_first = pack([&](int t) { return p.radius[key_of(index[t]).i]; });
+    radius_second = pack([&](int t) { return p.radius[key_of(index[t]).j]; });
+    distance2 = norm2(branch);
+    distance = lane_sqrt(distance2);
+    gap = distance - radius_first - radius_second;
+  }
+
+  /// The contact geometry and relative motion (PairGeometry) against the previous normals.
+  template <class KeyOf>
+  PairGeometry<Lane> geometry(const Particles& p, const PackIndex& index, KeyOf key_of, const LaneVec& previous_normal,
+                              double dt) const {
+    PairGeometry<Lane> g;
+    const LaneVec normal = branch * (1.0 / distance);
+    g.arm_first = radius_first + 0.5 * gap;
+    g.arm_second = radius_second + 0.5 * gap;
+    const LaneVec vi = pack_vec([&](int t) { return p.velocity[key_of(index[t]).i]; });
+    const LaneVec vj = pack_vec([&](int t) { return p.velocity[key_of(index[t]).j]; });
+    const LaneVec wi = pack_vec([&](int t) { return p.angular_velocity[key_of(index[t]).i]; });
+    const LaneVec wj = pack_vec([&](int t) { return p.angular_velocity[key_of(index[t]).j]; });
+    const LaneVec velocity = vj - vi - cross(g.arm_second * wj + g.arm_first * wi, normal);
+    g.motion =
+        ContactMotionT<Lane>::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt);
+    return g;
+  }
+};
+
+/// How many piece-2 loads ahead the gather of pass 2 prefetches.
+constexpr std::int32_t kGatherLookahead = 8;
+
 /// Sphere (piece 2) against wall (piece 1).
-inline PairGeometry wall_geometry(const Particles& p, const Wall& wall, std::size_t k, double dt) {
-  PairGeometry g;
+inline PairGeometry<double> wall_geometry(const Particles& p, const Wall& wall, std::size_t k, double dt) {
+  PairGeometry<double> g;
   const double gap = dot(p.position[k] - wall.point, wall.normal) - p.radius[k];
   g.arm_second = p.radius[k] + 0.5 * gap;
   const Vec3& w = p.angular_velocity[k];
@@ -176,6 +235,49 @@ void DemSystem::prescribe_velocity(std::size_t particle, const Vec3& velocity) {
   particles_.prescribed.at(particle) = 1;
   particles_.velocity[particle] = velocity;
   particles_.angular_velocity[particle] = {};
+}
+
+void BondColumns::resize(std::size_t n) {
+  pair.resize(n), state.resize(n), reference_gap.resize(n), normal.resize(n);
+  for (auto* c : {&linear_kn, &linear_ks, &linear_cn, &linear_cs, &radius, &kn, &ks, &normal_force, &twist_moment})
+    c->resize(n);
+  for (auto* c : {&linear_shear_force, &shear_force, &bending_moment}) c->resize(n);
+}
+
+Bond BondColumns::get(std::size_t b) const {
+  Bond bond;
+  bond.pair = pair[b];
+  bond.state = state[b];
+  bond.reference_gap = reference_gap[b];
+  bond.normal = normal.get(b);
+  bond.linear = {linear_kn[b], linear_ks[b], linear_cn[b], linear_cs[b]};
+  bond.linear_history.shear_force = linear_shear_force.get(b);
+  bond.section = bond_section_of(radius[b], kn[b], ks[b]);
+  bond.history = {normal_force[b], shear_force.get(b), twist_moment[b], bending_moment.get(b)};
+  return bond;
+}
+
+void BondColumns::set(std::size_t b, const Bond& bond) {
+  pair[b] = bond.pair;
+  state[b] = bond.state;
+  reference_gap[b] = bond.reference_gap;
+  normal.set(b, bond.normal);
+  linear_kn[b] = bond.linear.kn, linear_ks[b] = bond.linear.ks, linear_cn[b] = bond.linear.cn;
+  linear_cs[b] = bond.linear.cs;
+  linear_shear_force.set(b, bond.linear_history.shear_force);
+  radius[b] = bond.section.radius, kn[b] = bond.section.kn, ks[b] = bond.section.ks;
+  normal_force[b] = bond.history.normal_force, twist_moment[b] = bond.history.twist_moment;
+  shear_force.set(b, bond.history.shear_force);
+  bending_moment.set(b, bond.history.bending_moment);
+}
+
+const std::vector<Bond>& DemSystem::bonds() const {
+  if (bond_records_revision_ != bond_revision_) {
+    bond_records_.resize(bonds_.size());
+    for (std::size_t b = 0; b < bonds_.size(); ++b) bond_records_[b] = bonds_.get(b);
+    bond_records_revision_ = bond_revision_;
+  }
+  return bond_records_;
 }
 
 Vec3 DemSystem::branch(const PairKey& key) const {
@@ -313,7 +415,7 @@ void DemSystem::bond_initial_contacts() {
   if (initialized_) throw InputError("bonds must be installed before the system is initialised");
   std::vector<PairKey> pairs;
   collect_pairs(params_.bond_gap, pairs);
-  bonds_.clear();
+  std::vector<Bond> bonds;
   for (const PairKey& key : pairs) {
     const double distance = norm(branch(key));
     const double ri = particles_.radius[key.i], rj = particles_.radius[key.j];
@@ -326,8 +428,11 @@ void DemSystem::bond_initial_contacts() {
     b.normal = branch(key) * (1.0 / distance);
     b.linear = make_linear_springs(params_.bonded_linear, std::min(ri, rj), length, contact_mass(key.i, key.j));
     b.section = make_bond_section(params_.bond, std::min(ri, rj), length);
-    bonds_.push_back(b);
+    bonds.push_back(b);
   }
+  bonds_.resize(bonds.size());
+  for (std::size_t b = 0; b < bonds.size(); ++b) bonds_.set(b, bonds[b]);
+  ++bond_revision_;
 }
 
 void DemSystem::rebuild_neighbours() {
@@ -336,8 +441,8 @@ void DemSystem::rebuild_neighbours() {
   contacts_.clear();
   std::size_t b = 0, c = 0;
   for (const PairKey& key : candidates_) {
-    while (b < bonds_.size() && bonds_[b].pair < key) ++b;
-    if (b < bonds_.size() && bonds_[b].pair == key) continue;  // bonded pairs live in bonds_
+    while (b < bonds_.size() && bonds_.pair[b] < key) ++b;
+    if (b < bonds_.size() && bonds_.pair[b] == key) continue;  // bonded pairs live in bonds_
     while (c < previous_contacts_.size() && previous_contacts_[c].pair < key) ++c;
     if (c < previous_contacts_.size() && previous_contacts_[c].pair == key) {
       contacts_.push_back(previous_contacts_[c]);
@@ -388,10 +493,10 @@ void DemSystem::build_interaction_index() {
     for (std::size_t e = 0; e < count; ++e) ++offsets[owner(e) + 1];
     for (std::size_t k = 0; k < n; ++k) offsets[k + 1] += offsets[k];
   };
-  ranges(bond_offsets_, nb, [&](std::size_t e) { return bonds_[e].pair.i; });
+  ranges(bond_offsets_, nb, [&](std::size_t e) { return bonds_.pair[e].i; });
   ranges(contact_offsets_, nc, [&](std::size_t e) { return contacts_[e].pair.i; });
   ranges(wall_offsets_, wall_contacts_.size(), [&](std::size_t e) { return wall_contacts_[e].particle; });
-  const auto second_of = [&](std::size_t e) { return e < nb ? bonds_[e].pair.j : contacts_[e - nb].pair.j; };
+  const auto second_of = [&](std::size_t e) { return e < nb ? bonds_.pair[e].j : contacts_[e - nb].pair.j; };
   ranges(second_offsets_, nb + nc, second_of);
   second_entries_.resize(nb + nc);
   fill_.assign(second_offsets_.begin(), second_offsets_.end() - 1);
@@ -400,118 +505,164 @@ void DemSystem::build_interaction_index() {
   wall_contact_forces_.assign(wall_contacts_.size(), Vec3{});
 }
 
-void DemSystem::compute_forces(double increment_dt) {
+// One pack of bonds (parallel bond plus its linear group, dem-model.md §1.4-§1.5). Piece 1's share is
+// added to its sphere in bond order, piece 2's is left in second_loads_.
+__attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, int count, double increment_dt,
+                                                   const BondStrength& strength) {
+  Particles& p = particles_;
+  BondColumns& bonds = bonds_;
+  const PackIndex index(first, count);
+  const auto key_of = [&](std::int32_t b) -> const PairKey& { return bonds.pair[b]; };
+  const PackedPair pair(*this, index, key_of);
+  const PairGeometry<Lane> g = pair.geometry(p, index, key_of, index.load(bonds.normal), increment_dt);
+
+  const BondSectionT<Lane> section =
+      bond_section_of(index.load(bonds.radius), index.load(bonds.kn), index.load(bonds.ks));
+  BondHistoryT<Lane> history;
+  history.normal_force = index.load(bonds.normal_force);
+  history.shear_force = index.load(bonds.shear_force);
+  history.twist_moment = index.load(bonds.twist_moment);
+  history.bending_moment = index.load(bonds.bending_moment);
+  const LaneMask intact = pack_mask([&](int t) { return bonds.state[index[t]] == BondState::kIntact; });
+
+  const BondLoadT<Lane> bl = parallel_bond_step(section, history, g.motion);
+  const auto failure = parallel_bond_failure(strength, section, history);
+  // A bond that fails takes its force and moment with it (dem-model.md §1.5); a broken one keeps zeros.
+  const LaneMask holds = intact && !failure.tension && !failure.shear;
+
+  const LinearSpringsT<Lane> springs{index.load(bonds.linear_kn), index.load(bonds.linear_ks),
+                                     index.load(bonds.linear_cn), index.load(bonds.linear_cs)};
+  LinearHistoryT<Lane> linear_history{index.load(bonds.linear_shear_force)};
+  const Lane overlap = index.load(bonds.reference_gap) - g.motion.gap;
+  const LaneMask touching = overlap >= 0.0;
+  const LaneVec linear = linear_contact_step(params_.bonded_linear, springs, overlap, linear_history, g.motion);
+  // Apart from the reference gap the linear group carries no spring force; its dashpots act while bonded.
+  const LaneVec dashpot = select(holds, linear_dashpot_force(springs, g.motion), LaneVec{});
+  const LaneVec force = select(holds, bl.force, LaneVec{}) + select(touching, linear, dashpot);
+  const LaneVec moment = select(holds, bl.moment, LaneVec{});
+  const LaneVec lever = g.lever(force);
+
+  index.store(g.motion.normal, bonds.normal);
+  index.store(select(touching, linear_history.shear_force, LaneVec{}), bonds.linear_shear_force);
+  index.store(select(holds, history.normal_force, Lane(0.0)), bonds.normal_force);
+  index.store(select(holds, history.shear_force, LaneVec{}), bonds.shear_force);
+  index.store(select(holds, history.twist_moment, Lane(0.0)), bonds.twist_moment);
+  index.store(select(holds, history.bending_moment, LaneVec{}), bonds.bending_moment);
+  const LaneMask breaking = intact && !holds;
+  if (any_of(breaking))
+    for (int t = 0; t < count; ++t)
+      if (breaking[t]) {
+        bonds.state[index[t]] = failure.tension[t] ? BondState::kBrokenTension : BondState::kBrokenShear;
+#pragma omp critical(dem_bond_breaks)
+        broken_this_step_.push_back(index[t]);
+      }
+  const Unpacked own_torque(-(g.arm_first * lever + moment)), own_force(-force);
+  const Unpacked second_force(force), second_torque(moment - g.arm_second * lever);
+  for (int t = 0; t < count; ++t) {
+    const std::int32_t k = bonds.pair[index[t]].i;
+    p.force[k] += own_force[t];
+    p.torque[k] += own_torque[t];
+    second_loads_[index[t]] = {second_force[t], second_torque[t]};
+  }
+}
+
+// One pack of unbonded sphere-sphere contacts (linear model, dem-model.md §1.1, §1.3-§1.4). A contact is
+// engaged below the reference gap; it gets its springs when it engages and loses them (and its history)
+// when it separates, which happens in scalar code since it is rare.
+__attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, int count, double increment_dt) {
   Particles& p = particles_;
   const std::size_t nb = bonds_.size();
-  const auto n_i = static_cast<std::int64_t>(p.size());
   const double contact_gap = params_.contact_reference_gap;
+  const PackIndex index(first, count);
+  const auto key_of = [&](std::int32_t c) -> const PairKey& { return contacts_[c].pair; };
+  const auto contact = [&](int t) -> Contact& { return contacts_[index[t]]; };
+  const PackedPair pair(*this, index, key_of);
+  const Lane reach = pair.radius_first + pair.radius_second + contact_gap;
+  const Lane overlap = contact_gap - pair.gap;
+  // Most list entries are near misses: their geometry is never needed.
+  const LaneMask engaged = pair.distance2 <= reach * reach && overlap >= 0.0;
+  const UnpackedLane gap(pair.gap);
+  bool any = false;
+  for (int t = 0; t < count; ++t) {
+    Contact& c = contact(t);
+    if (!engaged[t]) {
+      if (c.active) c = Contact{c.pair, 0, {}, {}, {}};
+      second_loads_[nb + index[t]] = PieceLoad{};
+      continue;
+    }
+    any = true;
+    if (!c.active) {  // a new linear contact below the reference gap (dem-model.md §1.1)
+      const double ri = p.radius[c.pair.i], rj = p.radius[c.pair.j];
+      c.springs = make_linear_springs(params_.contact, std::min(ri, rj), stiffness_length(ri, rj, ri + rj + gap[t]),
+                                      contact_mass(c.pair.i, c.pair.j));
+      c.active = 1;  // its history is zero, so the turn from the unset normal carries nothing
+    }
+  }
+  if (!any) return;
+  const PairGeometry<Lane> g =
+      pair.geometry(p, index, key_of, pack_vec([&](int t) { return contact(t).normal; }), increment_dt);
+  LinearSpringsT<Lane> springs;
+  springs.kn = pack([&](int t) { return contact(t).springs.kn; });
+  springs.ks = pack([&](int t) { return contact(t).springs.ks; });
+  springs.cn = pack([&](int t) { return contact(t).springs.cn; });
+  springs.cs = pack([&](int t) { return contact(t).springs.cs; });
+  LinearHistoryT<Lane> history{pack_vec([&](int t) { return contact(t).history.shear_force; })};
+  const LaneVec force = linear_contact_step(params_.contact, springs, overlap, history, g.motion);
+  const LaneVec lever = g.lever(force);
+  const Unpacked own_torque(-(g.arm_first * lever)), own_force(-force), normal(g.motion.normal);
+  const Unpacked second_force(force), second_torque(-(g.arm_second * lever)), shear(history.shear_force);
+  for (int t = 0; t < count; ++t) {
+    if (!engaged[t]) continue;
+    Contact& c = contact(t);
+    const std::int32_t k = c.pair.i;
+    c.normal = normal[t];
+    c.history.shear_force = shear[t];
+    p.force[k] += own_force[t];
+    p.torque[k] += own_torque[t];
+    second_loads_[nb + index[t]] = {second_force[t], second_torque[t]};
+  }
+}
+
+void DemSystem::compute_forces(double increment_dt) {
+  Particles& p = particles_;
+  const auto n_i = static_cast<std::int64_t>(p.size());
   const double alpha = params_.local_damping;
   const BondStrength strength(params_.bond);
   broken_this_step_.clear();
+  ++bond_revision_;
 
 #pragma omp parallel if (n_i >= kParallelThreshold)
   {
-    // Pass 1: each sphere computes the interactions it owns as piece 1, keeps its own share and leaves
-    // piece 2's share in second_loads_.
-    PairBatch batch;
-#pragma omp for schedule(static)
-    for (std::int64_t k = 0; k < n_i; ++k) {
-      Vec3 own_force, own_torque;
-      const auto bond_pair = [&](std::int32_t b) { return bonds_[b].pair; };
-      for (batch.start(bond_offsets_[k]); batch.next(*this, bond_offsets_[k + 1], bond_pair);) {
-        for (int t = 0; t < batch.count; ++t) {
-          const std::int32_t b = batch.first + t;
-          Bond& bond = bonds_[b];
-          const PairGeometry g = pair_geometry(p, bond.pair.i, bond.pair.j, batch.branch[t], batch.distance[t],
-                                               batch.inverse[t], bond.normal, increment_dt);
-          bond.normal = g.motion.normal;
-          Vec3 force, moment;
-          if (bond.state == BondState::kIntact) {
-            const BondLoad bl = parallel_bond_step(bond.section, bond.history, g.motion);
-            const BondState verdict = parallel_bond_verdict(strength, bond.section, bond.history);
-            if (verdict == BondState::kIntact) {
-              force = bl.force;
-              moment = bl.moment;
-            } else {  // the bond material goes with its force and moment (dem-model.md §1.5)
-              bond.state = verdict;
-              bond.history = BondHistory{};
-#pragma omp critical(dem_bond_breaks)
-              broken_this_step_.push_back(b);
-            }
-          }
-          const double overlap = bond.reference_gap - g.motion.gap;
-          if (overlap >= 0.0) {
-            force +=
-                linear_contact_step(params_.bonded_linear, bond.linear, overlap, bond.linear_history, g.motion).force;
-          } else {
-            bond.linear_history = LinearHistory{};
-            if (bond.state == BondState::kIntact) force += linear_dashpot_force(bond.linear, g.motion);
-          }
-          const Vec3 lever = g.lever(force);
-          own_force -= force;
-          own_torque -= g.arm_first * lever + moment;
-          second_loads_[b] = {force, moment - g.arm_second * lever};
+    // Pass 1: each thread takes a block of spheres and computes the interactions they own as piece 1, in
+    // packs across sphere boundaries, adding piece 1's share to its sphere in interaction order (bonds,
+    // then contacts, then walls) and leaving piece 2's share in second_loads_.
+    const std::int64_t threads = omp_get_num_threads(), thread = omp_get_thread_num();
+    const std::int64_t begin = n_i * thread / threads, end = n_i * (thread + 1) / threads;
+    for (std::int64_t k = begin; k < end; ++k) p.force[k] = p.torque[k] = {};
+    for (std::int32_t b = bond_offsets_[begin]; b < bond_offsets_[end]; b += kLanes)
+      bond_pack(b, std::min(kLanes, bond_offsets_[end] - b), increment_dt, strength);
+    for (std::int32_t c = contact_offsets_[begin]; c < contact_offsets_[end]; c += kLanes)
+      contact_pack(c, std::min(kLanes, contact_offsets_[end] - c), increment_dt);
+    for (std::int32_t w = wall_offsets_[begin]; w < wall_offsets_[end]; ++w) {
+      WallContact& wc = wall_contacts_[w];
+      const PairGeometry<double> g = wall_geometry(p, walls_[wc.wall], wc.particle, increment_dt);
+      const double overlap = wc.reference_gap - g.motion.gap;
+      Vec3 f;
+      if (overlap >= 0.0) {
+        if (!wc.active) {  // sphere-wall: L = R, reduced mass = the sphere's (DESIGN.md §4)
+          const double r = p.radius[wc.particle];
+          wc.springs = make_linear_springs(params_.contact, r, r, p.mass[wc.particle]);
+          wc.active = 1;
         }
+        f = linear_contact_step(params_.contact, wc.springs, overlap, wc.history, g.motion);
+        p.force[wc.particle] += f;
+        p.torque[wc.particle] -= g.arm_second * g.lever(f);
+      } else if (wc.active) {
+        wc = WallContact{wc.wall, wc.particle, 0, wc.reference_gap, {}, {}};
       }
-      const auto contact_pair = [&](std::int32_t c) { return contacts_[c].pair; };
-      for (batch.start(contact_offsets_[k]); batch.next(*this, contact_offsets_[k + 1], contact_pair);) {
-        for (int t = 0; t < batch.count; ++t) {
-          const std::int32_t c = batch.first + t;
-          Contact& contact = contacts_[c];
-          const PairKey& key = contact.pair;
-          PieceLoad& second = second_loads_[nb + c];
-          const double reach = p.radius[key.i] + p.radius[key.j] + contact_gap;
-          if (batch.distance2[t] > reach * reach) {  // most list entries are near misses: skip their geometry
-            if (contact.active) contact = Contact{key, 0, {}, {}, {}};
-            second = PieceLoad{};
-            continue;
-          }
-          const PairGeometry g = pair_geometry(p, key.i, key.j, batch.branch[t], batch.distance[t], batch.inverse[t],
-                                               contact.normal, increment_dt);
-          const double overlap = contact_gap - g.motion.gap;
-          if (overlap >= 0.0) {
-            if (!contact.active) {  // a new linear contact below the reference gap (dem-model.md §1.1)
-              const double ri = p.radius[key.i], rj = p.radius[key.j];
-              contact.springs =
-                  make_linear_springs(params_.contact, std::min(ri, rj),
-                                      stiffness_length(ri, rj, ri + rj + g.motion.gap), contact_mass(key.i, key.j));
-              contact.active = 1;  // its history is zero, so the turn from the unset normal carries nothing
-            }
-            contact.normal = g.motion.normal;
-            const Vec3 f =
-                linear_contact_step(params_.contact, contact.springs, overlap, contact.history, g.motion).force;
-            const Vec3 lever = g.lever(f);
-            own_force -= f;
-            own_torque -= g.arm_first * lever;
-            second = {f, -g.arm_second * lever};
-          } else {
-            if (contact.active) contact = Contact{key, 0, {}, {}, {}};
-            second = PieceLoad{};
-          }
-        }
-      }
-      for (std::int32_t w = wall_offsets_[k]; w < wall_offsets_[k + 1]; ++w) {
-        WallContact& wc = wall_contacts_[w];
-        const PairGeometry g = wall_geometry(p, walls_[wc.wall], wc.particle, increment_dt);
-        const double overlap = wc.reference_gap - g.motion.gap;
-        Vec3 f;
-        if (overlap >= 0.0) {
-          if (!wc.active) {  // sphere-wall: L = R, reduced mass = the sphere's (DESIGN.md §4)
-            const double r = p.radius[wc.particle];
-            wc.springs = make_linear_springs(params_.contact, r, r, p.mass[wc.particle]);
-            wc.active = 1;
-          }
-          f = linear_contact_step(params_.contact, wc.springs, overlap, wc.history, g.motion).force;
-          own_force += f;
-          own_torque -= g.arm_second * g.lever(f);
-        } else if (wc.active) {
-          wc = WallContact{wc.wall, wc.particle, 0, wc.reference_gap, {}, {}};
-        }
-        wall_contact_forces_[w] = f;
-      }
-      p.force[k] = own_force;
-      p.torque[k] = own_torque;
+      wall_contact_forces_[w] = f;
     }
+#pragma omp barrier
     // Pass 2: each sphere adds what it receives as piece 2, in increasing interaction index.
     const std::int32_t last_entry = std::max<std::int32_t>(0, second_offsets_[n_i] - 1);
 #pragma omp for schedule(static)
@@ -540,12 +691,12 @@ void DemSystem::compute_forces(double increment_dt) {
   if (!broken_this_step_.empty()) {
     std::sort(broken_this_step_.begin(), broken_this_step_.end());
     for (std::int32_t b : broken_this_step_) {
-      const Bond& bond = bonds_[b];
-      const Vec3 d = branch(bond.pair);
+      const PairKey& pair = bonds_.pair[b];
+      const Vec3 d = branch(pair);
       const double distance = norm(d);
-      const double gap = distance - p.radius[bond.pair.i] - p.radius[bond.pair.j];
-      const Vec3 location = p.position[bond.pair.i] + ((p.radius[bond.pair.i] + 0.5 * gap) / distance) * d;
-      breaks_.push_back({step_, time_, b, bond.state, location});
+      const double gap = distance - p.radius[pair.i] - p.radius[pair.j];
+      const Vec3 location = p.position[pair.i] + ((p.radius[pair.i] + 0.5 * gap) / distance) * d;
+      breaks_.push_back({step_, time_, b, bonds_.state[b], location});
     }
   }
 }
@@ -572,7 +723,7 @@ double DemSystem::stable_limit() const {
     rotation[k].stiffness += (s.ks + bond_kt) * arm2 + bond_kr;
     rotation[k].damping += s.cs * arm2;
   };
-  for (const Bond& b : bonds_) {
+  for (const Bond& b : bonds()) {
     const bool intact = b.state == BondState::kIntact;
     const double kt = intact ? std::max(b.section.normal_stiffness(), b.section.shear_stiffness()) : 0.0;
     const double kr = intact ? std::max(b.section.bending_stiffness(), b.section.twist_stiffness()) : 0.0;
@@ -685,7 +836,7 @@ double DemSystem::kinetic_energy() const {
 double DemSystem::elastic_energy() const {
   const Particles& p = particles_;
   double e = 0;
-  for (const Bond& b : bonds_) {
+  for (const Bond& b : bonds()) {
     const double gap = norm(branch(b.pair)) - p.radius[b.pair.i] - p.radius[b.pair.j];
     const double overlap = std::max(0.0, b.reference_gap - gap);
     e += linear_contact_energy(b.linear, b.linear.kn * overlap, b.linear_history);
@@ -708,7 +859,7 @@ double DemSystem::elastic_energy() const {
 InteractionCounts DemSystem::counts() const {
   InteractionCounts c;
   const Particles& p = particles_;
-  for (const Bond& b : bonds_) {
+  for (const Bond& b : bonds()) {
     if (b.state == BondState::kIntact) {
       ++c.bonds_intact;
     } else {
@@ -734,7 +885,7 @@ void DemSystem::save_checkpoint(std::ostream& out) const {
   write_vector(out, p.prescribed);
   write_vector(out, walls_);
   write_vector(out, wall_forces_);
-  write_vector(out, bonds_);
+  write_vector(out, bonds());
   write_vector(out, contacts_);
   write_vector(out, wall_contacts_);
   write_vector(out, breaks_);
@@ -752,22 +903,25 @@ void DemSystem::load_checkpoint(std::istream& in) {
     throw InputError(fmt::format("checkpoint holds {} spheres, the model {}", n, particles_.size()));
   for (double* v : {&dt_, &stable_dt_, &smallest_stable_dt_, &time_, &skin_}) read_value(in, *v);
   read_value(in, step_);
-  const std::size_t walls = walls_.size(), bonds = bonds_.size();
+  const std::size_t walls = walls_.size();
   Particles& p = particles_;
   for (auto* v : {&p.position, &p.initial_position, &p.velocity, &p.angular_velocity, &p.rotation, &p.force, &p.torque})
     read_vector(in, *v);
   read_vector(in, p.prescribed);
   read_vector(in, walls_);
   read_vector(in, wall_forces_);
-  read_vector(in, bonds_);
+  std::vector<Bond> bonds;
+  read_vector(in, bonds);
   read_vector(in, contacts_);
   read_vector(in, wall_contacts_);
   read_vector(in, breaks_);
   for (const auto* v : {&p.position, &p.velocity, &p.force})
     if (v->size() != n) throw InputError("checkpoint is corrupt (array sizes differ)");
-  if (walls_.size() != walls || bonds_.size() != bonds)
+  if (walls_.size() != walls || bonds.size() != bonds_.size())
     throw InputError(fmt::format("checkpoint holds {} walls and {} bonds, this set-up {} and {}", walls_.size(),
-                                 bonds_.size(), walls, bonds));
+                                 bonds.size(), walls, bonds_.size()));
+  for (std::size_t b = 0; b < bonds.size(); ++b) bonds_.set(b, bonds[b]);
+  ++bond_revision_;
   // Lists are rebuilt from the restored state; contacts carry their history over by key, and a
   // rebuild at a different step changes no force (inactive list entries carry exactly zero load).
   const double smallest = smallest_stable_dt_;

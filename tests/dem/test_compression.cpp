@@ -351,12 +351,13 @@ TEST(DemCompression, RestartContinuesBitForBit) {
 
 #ifdef _OPENMP
 TEST(DemCompression, ResultsDoNotDependOnTheThreadCount) {
-  // Large enough (> 4096 spheres) for the step to run in parallel.
-  CompressionRequest request = block_request(cubic_block(16, 16, 18, 0.08), 0.004);
+  // Large enough (> 4096 spheres) for the step to run in parallel; 3 threads start their blocks of bonds
+  // in the middle of a SIMD pack, so this also checks that the pack boundaries change no result.
+  CompressionRequest request = block_request(cubic_block(17, 16, 18, 0.08), 0.004);
   request.params.engine.bond_gap = 0.0;
   request.params.compression.loading_transit_times = 1.0;  // a few hundred steps are enough here
-  std::vector<double> results[2];
-  for (int threads : {1, 2}) {
+  std::vector<double> results[3];
+  for (int threads : {1, 2, 3}) {
     omp_set_num_threads(threads);
     CompressionRun run(request);
     ASSERT_TRUE(run.run());
@@ -364,24 +365,27 @@ TEST(DemCompression, ResultsDoNotDependOnTheThreadCount) {
   }
   omp_set_num_threads(1);
   EXPECT_EQ(results[0], results[1]);
+  EXPECT_EQ(results[0], results[2]);
 }
 
 TEST(DemPeerScene, SlidingFccIsIndependentOfTheThreadCount) {
   PeerSceneSpec spec = peer_scene_spec(PeerLattice::kFaceCentredCubic);
   spec.cells_x = spec.cells_y = 10;
   spec.cells_z = 11;
-  std::vector<Vec3> positions[2];
-  for (int threads : {1, 2}) {
+  std::vector<Vec3> positions[3];
+  for (int threads : {1, 2, 3}) {
     omp_set_num_threads(threads);
     PeerScene scene = make_peer_scene(spec);
     for (int k = 0; k < 150; ++k) scene.system->step();
     positions[threads - 1] = scene.system->particles().position;
   }
   omp_set_num_threads(1);
-  ASSERT_EQ(positions[0].size(), positions[1].size());
-  for (std::size_t k = 0; k < positions[0].size(); ++k) {
-    ASSERT_EQ(positions[0][k].x, positions[1][k].x);
-    ASSERT_EQ(positions[0][k].z, positions[1][k].z);
+  for (int threads : {2, 3}) {
+    ASSERT_EQ(positions[0].size(), positions[threads - 1].size());
+    for (std::size_t k = 0; k < positions[0].size(); ++k) {
+      ASSERT_EQ(positions[0][k].x, positions[threads - 1][k].x);
+      ASSERT_EQ(positions[0][k].z, positions[threads - 1][k].z);
+    }
   }
 }
 #endif

@@ -1,5 +1,6 @@
 // Case files: the shipped cases load and agree with the generators they document; bad case
 // files fail with a message naming the key; control points in pore are moved and reported.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -59,8 +60,15 @@ TEST(Case, ShippedCasesLoadAndMatchTheGeneratorDefaults) {
   EXPECT_EQ(fcc.geometry.predicted_contact_strain.size(), 2u);
   const Case bcc = load_case(cases_dir() + "/bcc.toml");
   EXPECT_NEAR(bcc.geometry.predicted_contact_strain.at("C-C"), 0.04, 1e-12);
-  EXPECT_EQ(bcc.spheres.eps, 0.9);
-  EXPECT_EQ(*bcc.spheres.r_max, 4.5);
+  // The shipped model is the sweep's cheapest; the sweep keeps the paper's model (eps 0.9, R_max 4.5) and the
+  // shipped one, so `validate bcc --sweep` always shows what the default was chosen against.
+  const auto in_sweep = [&](double eps, double r_max) {
+    return std::any_of(bcc.sweep.spheres.begin(), bcc.sweep.spheres.end(), [&](const meshing::SphereModelParams& s) {
+      return s.eps == eps && s.r_max && *s.r_max == r_max && s.r_min == bcc.spheres.r_min;
+    });
+  };
+  EXPECT_TRUE(in_sweep(0.9, 4.5));
+  EXPECT_TRUE(in_sweep(bcc.spheres.eps, *bcc.spheres.r_max));
   const Case sandstone = load_case(cases_dir() + "/sandstone.toml");
   EXPECT_TRUE(fs::exists(sandstone.geometry.path));
   EXPECT_EQ(case_image(sandstone).count_solid(), 784697u);

@@ -72,6 +72,35 @@ struct Bond {
   BondHistory history;
 };
 
+/// One Vec3 per row, stored by component.
+struct Vec3Column {
+  std::vector<double> x, y, z;
+
+  Vec3 get(std::size_t k) const { return {x[k], y[k], z[k]}; }
+  void set(std::size_t k, const Vec3& v) { x[k] = v.x, y[k] = v.y, z[k] = v.z; }
+  void resize(std::size_t n) { x.resize(n), y.resize(n), z.resize(n); }
+};
+
+/// The bonds stored by field (structure of arrays), so that the force pass loads a pack of consecutive
+/// bonds with one vector load per field. get/set translate to and from Bond records; they and resize are
+/// the one place that lists the fields.
+struct BondColumns {
+  std::vector<PairKey> pair;
+  std::vector<BondState> state;
+  std::vector<double> reference_gap;
+  Vec3Column normal;
+  std::vector<double> linear_kn, linear_ks, linear_cn, linear_cs;
+  Vec3Column linear_shear_force;
+  std::vector<double> radius, kn, ks;  // the section (bond_section_of)
+  std::vector<double> normal_force, twist_moment;
+  Vec3Column shear_force, bending_moment;
+
+  std::size_t size() const { return pair.size(); }
+  void resize(std::size_t n);
+  Bond get(std::size_t b) const;
+  void set(std::size_t b, const Bond& bond);
+};
+
 /// A contact without a bond (formed during loading): linear model, springs fixed when it activates.
 struct Contact {
   PairKey pair;
@@ -144,7 +173,9 @@ class DemSystem {
   const Particles& particles() const { return particles_; }
   std::vector<Wall>& walls() { return walls_; }
   const std::vector<Wall>& walls() const { return walls_; }
-  const std::vector<Bond>& bonds() const { return bonds_; }
+  /// The bonds as records, refreshed from the engine's columns when the state has changed since the last
+  /// call (not safe to call from two threads at once).
+  const std::vector<Bond>& bonds() const;
   const std::vector<Contact>& contacts() const { return contacts_; }
   const std::vector<WallContact>& wall_contacts() const { return wall_contacts_; }
   const std::vector<BondBreak>& breaks() const { return breaks_; }
@@ -170,6 +201,9 @@ class DemSystem {
   void collect_pairs(double extra_range, std::vector<PairKey>& out);
   void build_interaction_index();
   void compute_forces(double increment_dt);
+  /// Pass-1 force work on interactions first .. first + count - 1 (count <= the pack width).
+  void bond_pack(std::int32_t first, int count, double increment_dt, const BondStrength& strength);
+  void contact_pack(std::int32_t first, int count, double increment_dt);
   double stable_limit() const;
   double stiffness_length(double radius_i, double radius_j, double distance) const;
   double contact_mass(std::size_t i, std::size_t j) const;
@@ -179,7 +213,10 @@ class DemSystem {
   Particles particles_;
   std::vector<Wall> walls_;
   std::vector<Vec3> wall_forces_;
-  std::vector<Bond> bonds_;
+  BondColumns bonds_;
+  mutable std::vector<Bond> bond_records_;  // bonds() as of bond_records_revision_
+  mutable std::int64_t bond_records_revision_ = -1;
+  std::int64_t bond_revision_ = 0;  // changes whenever bonds_ may have
   std::vector<Contact> contacts_;
   std::vector<WallContact> wall_contacts_;
   std::vector<BondBreak> breaks_;

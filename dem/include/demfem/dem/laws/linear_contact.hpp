@@ -30,19 +30,20 @@ struct LinearContactParams {
 };
 
 /// Stiffnesses and dashpot coefficients of one contact, fixed when the contact is created.
-struct LinearSprings {
-  double kn = 0, ks = 0;  ///< N/m
-  double cn = 0, cs = 0;  ///< N s/m
+template <class T>
+struct LinearSpringsT {
+  T kn = 0, ks = 0;  ///< N/m
+  T cn = 0, cs = 0;  ///< N s/m
 };
+using LinearSprings = LinearSpringsT<double>;
 
 /// Deformability form k_n = E pi r^2 / L (dem-model.md §1.3; r = min radius, or R for a wall;
 /// L = the stiffness length chosen by the engine), k_s = k_n / k*, and the dashpots
 /// c = 2 beta sqrt(m_c k) with m_c the contact's reduced mass (dem-model.md §1.4).
 inline LinearSprings make_linear_springs(const LinearContactParams& p, double area_radius, double length,
                                          double contact_mass) {
-  constexpr double pi = 3.14159265358979323846;
   LinearSprings s;
-  s.kn = p.young_modulus * pi * area_radius * area_radius / length;
+  s.kn = p.young_modulus * kPi * area_radius * area_radius / length;
   s.ks = s.kn / p.stiffness_ratio;
   s.cn = 2.0 * p.normal_damping_ratio * std::sqrt(contact_mass * s.kn);
   s.cs = 2.0 * p.shear_damping_ratio * std::sqrt(contact_mass * s.ks);
@@ -50,54 +51,46 @@ inline LinearSprings make_linear_springs(const LinearContactParams& p, double ar
 }
 
 /// Per-contact history: the linear shear force F_s^l on piece 2, in the current contact plane.
-struct LinearHistory {
-  Vec3 shear_force;
+template <class T>
+struct LinearHistoryT {
+  Vec3T<T> shear_force;
 };
-
-struct LinearContactLoad {
-  double normal_force = 0;  ///< F_n^l >= 0, compression positive
-  bool slipping = false;
-  Vec3 force;  ///< F^l + F^d on piece 2
-};
+using LinearHistory = LinearHistoryT<double>;
 
 /// Viscous dashpots F^d = -c_n v_n n - c_s v_s on piece 2 (PFC dp_mode 0, dem-model.md §1.4); they act
 /// while the linear part is active and, for a bonded contact, while the bond is intact.
-inline Vec3 linear_dashpot_force(const LinearSprings& s, const ContactMotion& m) {
+template <class T>
+Vec3T<T> linear_dashpot_force(const LinearSpringsT<T>& s, const ContactMotionT<T>& m) {
   return (-s.cn * m.normal_velocity) * m.normal - s.cs * m.shear_velocity;
 }
 
-/// One step of the linear model while it is active (surface gap <= reference gap):
+/// One step of the linear model while it is active (surface gap <= reference gap); returns F^l + F^d on
+/// piece 2:
 ///   F_n^l = k_n * overlap with overlap = g_ref - g_c >= 0 (absolute mode, no tension),
 ///   F_s^l <- F_s^l - k_s Delta delta_s, capped at mu F_n^l (slip),
 ///   F^d = -c_n v_n n - c_s v_s (full dashpots, PFC dp_mode 0)          [dem-model.md §1.4]
 /// With slip_limits_total_force the cap applies to F_s^l + F_s^d and uses |F_n^l + F_n^d|, and the stored
 /// spring force is reset so that spring + dashpot equals the capped force (the peers' convention).
-inline LinearContactLoad linear_contact_step(const LinearContactParams& p, const LinearSprings& s, double overlap,
-                                             LinearHistory& h, const ContactMotion& m) {
-  LinearContactLoad load;
-  load.normal_force = overlap > 0.0 ? s.kn * overlap : 0.0;
-  Vec3 shear = carry_into_contact_plane(h.shear_force, m) - (s.ks * m.dt) * m.shear_velocity;
-  const double normal_dashpot = -s.cn * m.normal_velocity;
-  const Vec3 shear_dashpot = -s.cs * m.shear_velocity;
+/// The slip branch is a per-lane select: lanes that do not slip keep their trial force bit for bit.
+template <class T>
+Vec3T<T> linear_contact_step(const LinearContactParams& p, const LinearSpringsT<T>& s, const T& overlap,
+                             LinearHistoryT<T>& h, const ContactMotionT<T>& m) {
+  const T normal_force = select(overlap > 0.0, s.kn * overlap, T(0.0));
+  Vec3T<T> shear = carry_into_contact_plane(h.shear_force, m) - (s.ks * m.dt) * m.shear_velocity;
+  const T normal_dashpot = -s.cn * m.normal_velocity;
+  const Vec3T<T> shear_dashpot = -s.cs * m.shear_velocity;
   if (p.slip_limits_total_force) {
-    const double limit = p.friction * std::abs(load.normal_force + normal_dashpot);
-    const Vec3 total = shear + shear_dashpot;
-    const double total2 = norm2(total);
-    if (total2 > limit * limit) {
-      shear = total * (limit / std::sqrt(total2)) - shear_dashpot;
-      load.slipping = true;
-    }
+    const T limit = p.friction * lane_abs(normal_force + normal_dashpot);
+    const Vec3T<T> total = shear + shear_dashpot;
+    const T total2 = norm2(total);
+    shear = select(total2 > limit * limit, total * (limit / lane_sqrt(total2)) - shear_dashpot, shear);
   } else {
-    const double limit = p.friction * load.normal_force;
-    const double shear2 = norm2(shear);
-    if (shear2 > limit * limit) {
-      shear *= limit / std::sqrt(shear2);
-      load.slipping = true;
-    }
+    const T limit = p.friction * normal_force;
+    const T shear2 = norm2(shear);
+    shear = select(shear2 > limit * limit, shear * (limit / lane_sqrt(shear2)), shear);
   }
   h.shear_force = shear;
-  load.force = (load.normal_force + normal_dashpot) * m.normal + shear + shear_dashpot;
-  return load;
+  return (normal_force + normal_dashpot) * m.normal + shear + shear_dashpot;
 }
 
 /// Strain energy stored in the linear springs.

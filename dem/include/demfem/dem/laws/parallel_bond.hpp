@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <string>
+#include <type_traits>
 
 #include "demfem/common/error.hpp"
 #include "demfem/dem/laws/contact_motion.hpp"
@@ -34,54 +35,67 @@ struct ParallelBondParams {
 };
 
 /// Cross-section and stiffnesses of one bond, fixed at creation.
-struct BondSection {
-  double radius = 0;         ///< R̄
-  double area = 0;           ///< Ā = pi R̄^2
-  double inertia = 0;        ///< Ī = pi R̄^4 / 4
-  double polar_inertia = 0;  ///< J̄ = pi R̄^4 / 2
-  double kn = 0, ks = 0;     ///< k̄_n = Ē*/L, k̄_s = k̄_n/κ̄* (stress per length)
+template <class T>
+struct BondSectionT {
+  T radius = 0;         ///< R̄
+  T area = 0;           ///< Ā = pi R̄^2
+  T inertia = 0;        ///< Ī = pi R̄^4 / 4
+  T polar_inertia = 0;  ///< J̄ = pi R̄^4 / 2
+  T kn = 0, ks = 0;     ///< k̄_n = Ē*/L, k̄_s = k̄_n/κ̄* (stress per length)
   // Factors of the stress check, kept so the step loop divides nothing: 1/Ā, R̄/Ī, R̄/J̄.
-  double inverse_area = 0, bending_stress_factor = 0, twist_stress_factor = 0;
+  T inverse_area = 0, bending_stress_factor = 0, twist_stress_factor = 0;
 
-  double normal_stiffness() const { return kn * area; }          ///< N/m
-  double shear_stiffness() const { return ks * area; }           ///< N/m
-  double twist_stiffness() const { return ks * polar_inertia; }  ///< N m/rad
-  double bending_stiffness() const { return kn * inertia; }      ///< N m/rad
+  T normal_stiffness() const { return kn * area; }          ///< N/m
+  T shear_stiffness() const { return ks * area; }           ///< N/m
+  T twist_stiffness() const { return ks * polar_inertia; }  ///< N m/rad
+  T bending_stiffness() const { return kn * inertia; }      ///< N m/rad
 };
+using BondSection = BondSectionT<double>;
 
 /// Section of a bond between spheres of radii whose minimum is min_radius (ball-ball; dem-model.md §1.2)
 /// with stiffness length L (dem-model.md §1.3).
-inline BondSection make_bond_section(const ParallelBondParams& p, double min_radius, double length) {
-  constexpr double pi = 3.14159265358979323846;
-  BondSection b;
-  b.radius = p.radius_multiplier * min_radius;
-  b.area = pi * b.radius * b.radius;
+/// The section of radius R̄ with stiffnesses k̄_n, k̄_s: everything else follows from these three, so the
+/// engine stores only them.
+template <class T>
+BondSectionT<T> bond_section_of(const T& radius, const T& kn, const T& ks) {
+  BondSectionT<T> b;
+  b.radius = radius;
+  b.area = kPi * b.radius * b.radius;
   b.inertia = 0.25 * b.area * b.radius * b.radius;
   b.polar_inertia = 2.0 * b.inertia;
   b.inverse_area = 1.0 / b.area;
   b.bending_stress_factor = b.radius / b.inertia;
   b.twist_stress_factor = b.radius / b.polar_inertia;
-  b.kn = p.young_modulus / length;
-  b.ks = b.kn / p.stiffness_ratio;
+  b.kn = kn;
+  b.ks = ks;
   return b;
 }
 
-/// Per-bond history on piece 2: F̄_n (compression positive), F̄_s, M̄_t (about the normal), M̄_b.
-struct BondHistory {
-  double normal_force = 0;
-  Vec3 shear_force;
-  double twist_moment = 0;
-  Vec3 bending_moment;
-};
+inline BondSection make_bond_section(const ParallelBondParams& p, double min_radius, double length) {
+  const double kn = p.young_modulus / length;
+  return bond_section_of(p.radius_multiplier * min_radius, kn, kn / p.stiffness_ratio);
+}
 
-struct BondLoad {
-  Vec3 force;   ///< F̄ on piece 2
-  Vec3 moment;  ///< M̄ on piece 2
+/// Per-bond history on piece 2: F̄_n (compression positive), F̄_s, M̄_t (about the normal), M̄_b.
+template <class T>
+struct BondHistoryT {
+  T normal_force = 0;
+  Vec3T<T> shear_force;
+  T twist_moment = 0;
+  Vec3T<T> bending_moment;
+};
+using BondHistory = BondHistoryT<double>;
+
+template <class T>
+struct BondLoadT {
+  Vec3T<T> force;   ///< F̄ on piece 2
+  Vec3T<T> moment;  ///< M̄ on piece 2
 };
 
 /// Incremental update (P&C04 eqs. 3-4; dem-model.md §1.4):
 ///   F̄_n -= k̄_n Ā Δδ_n,  F̄_s -= k̄_s Ā Δδ_s,  M̄_t -= k̄_s J̄ Δθ_t,  M̄_b -= k̄_n Ī Δθ_b.
-inline BondLoad parallel_bond_step(const BondSection& b, BondHistory& h, const ContactMotion& m) {
+template <class T>
+BondLoadT<T> parallel_bond_step(const BondSectionT<T>& b, BondHistoryT<T>& h, const ContactMotionT<T>& m) {
   h.normal_force -= b.normal_stiffness() * m.normal_increment();
   h.shear_force = carry_into_contact_plane(h.shear_force, m) - b.shear_stiffness() * m.shear_increment();
   h.twist_moment -= b.twist_stiffness() * m.twist_increment();
@@ -122,20 +136,32 @@ inline BondStress parallel_bond_stress(const BondStrength& p, const BondSection&
 /// PFC pb_state values: 0 never bonded, 1 broken in tension, 2 broken in shear, 3 intact.
 enum class BondState : std::uint8_t { kNone = 0, kBrokenTension = 1, kBrokenShear = 2, kIntact = 3 };
 
-/// Tensile failure when σ̄ >= σ̄_c, else shear failure when τ̄ >= τ̄_c (dem-model.md §1.5), decided without
-/// square roots for the step loop: with σ̄ = a + c |M̄_b| the test σ̄ >= σ̄_c is c^2 |M̄_b|^2 >= (σ̄_c - a)^2
-/// when σ̄_c > a, and likewise for τ̄ = |F̄_s|/Ā + d |M̄_t| against τ̄_c.
+/// Which lanes fail (dem-model.md §1.5): in tension when σ̄ >= σ̄_c, else in shear when τ̄ >= τ̄_c, decided
+/// without square roots for the step loop: with σ̄ = a + c |M̄_b| the test σ̄ >= σ̄_c is
+/// c^2 |M̄_b|^2 >= (σ̄_c - a)^2 when σ̄_c > a, and likewise for τ̄ = |F̄_s|/Ā + d |M̄_t| against τ̄_c.
+template <class Mask>
+struct BondFailure {
+  Mask tension, shear;  ///< shear only where not tension
+};
+
+template <class T>
+auto parallel_bond_failure(const BondStrength& p, const BondSectionT<T>& b, const BondHistoryT<T>& h) {
+  const T mean_tension = -h.normal_force * b.inverse_area;
+  const T tensile_margin = p.tensile - mean_tension;
+  const T bending = p.moment_contribution * b.bending_stress_factor;
+  const auto tension =
+      (tensile_margin <= 0.0) || (bending * bending * norm2(h.bending_moment) >= tensile_margin * tensile_margin);
+  const T shear_margin = p.cohesion - lane_min(mean_tension, T(p.tensile)) * p.tan_friction -
+                         p.moment_contribution * lane_abs(h.twist_moment) * b.twist_stress_factor;
+  const auto shear =
+      !tension && ((shear_margin <= 0.0) || (norm2(h.shear_force) >= shear_margin * shear_margin * b.area * b.area));
+  return BondFailure<std::decay_t<decltype(shear)>>{tension, shear};
+}
+
+/// The state a bond leaves this step in.
 inline BondState parallel_bond_verdict(const BondStrength& p, const BondSection& b, const BondHistory& h) {
-  const double mean_tension = -h.normal_force * b.inverse_area;
-  const double tensile_margin = p.tensile - mean_tension;
-  const double bending = p.moment_contribution * b.bending_stress_factor;
-  if (tensile_margin <= 0.0 || bending * bending * norm2(h.bending_moment) >= tensile_margin * tensile_margin)
-    return BondState::kBrokenTension;
-  const double shear_margin = p.cohesion - std::min(mean_tension, p.tensile) * p.tan_friction -
-                              p.moment_contribution * std::abs(h.twist_moment) * b.twist_stress_factor;
-  if (shear_margin <= 0.0 || norm2(h.shear_force) >= shear_margin * shear_margin * b.area * b.area)
-    return BondState::kBrokenShear;
-  return BondState::kIntact;
+  const BondFailure<bool> failure = parallel_bond_failure(p, b, h);
+  return failure.tension ? BondState::kBrokenTension : failure.shear ? BondState::kBrokenShear : BondState::kIntact;
 }
 
 inline double parallel_bond_energy(const BondSection& b, const BondHistory& h) {
