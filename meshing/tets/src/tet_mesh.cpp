@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numeric>
 
@@ -171,6 +172,42 @@ std::vector<BoundaryTriangle> boundary_from_neighbours(const TetMesh& mesh, cons
   return boundary;
 }
 
+/// Spreads the low 21 bits of v to every third bit (the Morton code of one axis).
+std::uint64_t spread_bits(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffULL;
+  v = (v | v << 16) & 0x1f0000ff0000ffULL;
+  v = (v | v << 8) & 0x100f00f00f00f00fULL;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+  v = (v | v << 2) & 0x1249249249249249ULL;
+  return v;
+}
+
+/// Puts the tets in Morton (Z-curve) order of their centroids, ties by their previous order. Mesh_3
+/// emits cells in the order its refinement created them, scattered over the box; the FEM numbers its
+/// DoFs cell by cell, so this order gives the matrix and the multigrid hierarchy the locality of the
+/// geometry (cache reuse in assembly, AMG setup and CG).
+void order_tets_along_z_curve(TetMesh& mesh) {
+  const Box box = bounding_box(mesh.vertices);
+  const auto code = [&](const std::array<std::size_t, 4>& tet) {
+    std::uint64_t key = 0;
+    for (int a = 0; a < 3; ++a) {
+      double c = 0;
+      for (std::size_t v : tet) c += mesh.vertices[v][a];
+      const double unit = box.extent(a) > 0 ? (0.25 * c - box.lo[a]) / box.extent(a) : 0.0;
+      const auto cell = static_cast<std::uint64_t>(std::clamp(unit, 0.0, 1.0) * 2097151.0);
+      key |= spread_bits(cell) << a;
+    }
+    return key;
+  };
+  std::vector<std::pair<std::uint64_t, std::size_t>> keys(mesh.tets.size());
+  for (std::size_t t = 0; t < mesh.tets.size(); ++t) keys[t] = {code(mesh.tets[t]), t};
+  std::sort(keys.begin(), keys.end());
+  std::vector<std::array<std::size_t, 4>> ordered(mesh.tets.size());
+  for (std::size_t t = 0; t < keys.size(); ++t) ordered[t] = mesh.tets[keys[t].second];
+  mesh.tets = std::move(ordered);
+}
+
 }  // namespace
 
 MeshCleanup finalize_mesh(TetMesh& mesh, const FinalizeOptions& options) {
@@ -211,6 +248,8 @@ MeshCleanup finalize_mesh(TetMesh& mesh, const FinalizeOptions& options) {
       ++cleanup.flipped_tets;
     }
   }
+
+  order_tets_along_z_curve(mesh);
 
   // Component filter: keep what touches both loaded planes (the voxel rule of clean_solid,
   // applied to tets; unsmoothed Mesh_3 output has stray face-disconnected bits, note 4 of §1).

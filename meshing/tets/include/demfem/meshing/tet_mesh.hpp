@@ -79,7 +79,8 @@ struct FinalizeOptions {
 /// snaps vertices within the tolerance onto the box planes, fixes orientation (InputError for a
 /// degenerate tet), drops face-connected components that do not touch both z planes (the same
 /// rule as clean_solid; InputError when nothing is left), removes unused vertices and classifies
-/// the boundary. Deterministic: the order of the kept tets and vertices is preserved.
+/// the boundary. Deterministic: the kept tets are put in Morton order of their centroids (locality for
+/// the FEM, whose DoF numbering follows the cells), the vertices keep their order.
 MeshCleanup finalize_mesh(TetMesh& mesh, const FinalizeOptions& options = {});
 
 struct MeshQuality {
