@@ -142,8 +142,20 @@ def main():
     if comm.rank == 0:
         demfem_u = np.array([p["u"][strains.index(strain)] for p in ref["points"]])
         scale = np.abs(demfem_u).max()
-        # x/y are compared as they are: both codes pin the same vertices, so no rigid mode differs.
-        max_diff = np.abs(values - demfem_u).max() / scale
+        # demfem reports u_x, u_y without the in-plane rigid motion the pins choose (zero mean translation
+        # and rotation per component), dolfinx with the pins' choice: the two differ by an in-plane rigid
+        # motion per component. With one component it is the least-squares rigid fit of the difference at
+        # the points, removed before comparing; u_z does not depend on it.
+        diff = values - demfem_u
+        if ref["components"] == 1 and len(points) >= 3:
+            centre = points[:, :2].mean(axis=0)
+            dx, dy = points[:, 0] - centre[0], points[:, 1] - centre[1]
+            rows = np.block([[np.ones((len(points), 1)), np.zeros((len(points), 1)), -dy[:, None]],
+                             [np.zeros((len(points), 1)), np.ones((len(points), 1)), dx[:, None]]])
+            fit, *_ = np.linalg.lstsq(rows, np.concatenate([diff[:, 0], diff[:, 1]]), rcond=None)
+            diff[:, 0] -= fit[0] - fit[2] * dy
+            diff[:, 1] -= fit[1] + fit[2] * dx
+        max_diff = np.abs(diff).max() / scale
         st = ref["stage_s"]
         # The same work as dolfinx's timed part: DoFs and constraints, sparsity, assembly, solve.
         demfem_time = sum(st.get(k, 0) for k in ("dofs_constraints_s", "sparsity_s", "assembly_s", "solve_s"))
