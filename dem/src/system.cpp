@@ -4,7 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
+// GCC 12's _mm512_sqrt_pd passes _mm512_undefined_pd() as its merge operand, which -Wuninitialized flags
+// at every vector square root (a false positive of GCC 12, located in the intrinsics header).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <experimental/simd>
+#pragma GCC diagnostic pop
 #include <istream>
 #include <limits>
 #include <omp.h>
