@@ -107,6 +107,22 @@ struct PackIndex {
   }
 };
 
+/// Adds piece 1's share of every delivered lane (t < count) to its sphere, in lane order, and leaves piece 2's
+/// in loads[load_offset + interaction].
+template <class KeyOf>
+void deliver_pack(Particles& p, std::vector<PieceLoad>& loads, std::size_t load_offset, const PackIndex& index,
+                  KeyOf key_of, const LaneMask& delivered, const LaneVec& first_force, const LaneVec& first_torque,
+                  const LaneVec& second_force, const LaneVec& second_torque) {
+  const Unpacked own_force(first_force), own_torque(first_torque), force(second_force), torque(second_torque);
+  for (int t = 0; t < index.count; ++t) {
+    if (!delivered[t]) continue;
+    const std::int32_t k = key_of(index[t]).i;
+    p.force[k] += own_force[t];
+    p.torque[k] += own_torque[t];
+    loads[load_offset + index[t]] = {force[t], torque[t]};
+  }
+}
+
 /// Packed geometry of sphere pairs with their branch vectors, from the spheres' packed state.
 struct PackedPair {
   LaneVec branch;
@@ -562,14 +578,8 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, int count
 #pragma omp critical(dem_bond_breaks)
         broken_this_step_.push_back(index[t]);
       }
-  const Unpacked own_torque(-(g.arm_first * lever + moment)), own_force(-force);
-  const Unpacked second_force(force), second_torque(moment - g.arm_second * lever);
-  for (int t = 0; t < count; ++t) {
-    const std::int32_t k = bonds.pair[index[t]].i;
-    p.force[k] += own_force[t];
-    p.torque[k] += own_torque[t];
-    second_loads_[index[t]] = {second_force[t], second_torque[t]};
-  }
+  deliver_pack(p, second_loads_, 0, index, key_of, index.active, -force, -(g.arm_first * lever + moment), force,
+               moment - g.arm_second * lever);
 }
 
 // One pack of unbonded sphere-sphere contacts (linear model, dem-model.md §1.1, §1.3-§1.4). A contact is
@@ -615,18 +625,14 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, int co
   LinearHistoryT<Lane> history{pack_vec([&](int t) { return contact(t).history.shear_force; })};
   const LaneVec force = linear_contact_step(params_.contact, springs, overlap, history, g.motion);
   const LaneVec lever = g.lever(force);
-  const Unpacked own_torque(-(g.arm_first * lever)), own_force(-force), normal(g.motion.normal);
-  const Unpacked second_force(force), second_torque(-(g.arm_second * lever)), shear(history.shear_force);
+  const Unpacked normal(g.motion.normal), shear(history.shear_force);
   for (int t = 0; t < count; ++t) {
     if (!engaged[t]) continue;
-    Contact& c = contact(t);
-    const std::int32_t k = c.pair.i;
-    c.normal = normal[t];
-    c.history.shear_force = shear[t];
-    p.force[k] += own_force[t];
-    p.torque[k] += own_torque[t];
-    second_loads_[nb + index[t]] = {second_force[t], second_torque[t]};
+    contact(t).normal = normal[t];
+    contact(t).history.shear_force = shear[t];
   }
+  deliver_pack(p, second_loads_, nb, index, key_of, engaged, -force, -(g.arm_first * lever), force,
+               -(g.arm_second * lever));
 }
 
 void DemSystem::compute_forces(double increment_dt) {
@@ -729,7 +735,8 @@ double DemSystem::stable_limit() const {
     rotation[k].stiffness += (s.ks + bond_kt) * arm2 + bond_kr;
     rotation[k].damping += s.cs * arm2;
   };
-  for (const Bond& b : bonds()) {
+  for (std::size_t k = 0; k < bonds_.size(); ++k) {
+    const Bond b = bonds_.get(k);
     const bool intact = b.state == BondState::kIntact;
     const double kt = intact ? std::max(b.section.normal_stiffness(), b.section.shear_stiffness()) : 0.0;
     const double kr = intact ? std::max(b.section.bending_stiffness(), b.section.twist_stiffness()) : 0.0;
@@ -842,7 +849,8 @@ double DemSystem::kinetic_energy() const {
 double DemSystem::elastic_energy() const {
   const Particles& p = particles_;
   double e = 0;
-  for (const Bond& b : bonds()) {
+  for (std::size_t k = 0; k < bonds_.size(); ++k) {
+    const Bond b = bonds_.get(k);
     const double gap = norm(branch(b.pair)) - p.radius[b.pair.i] - p.radius[b.pair.j];
     const double overlap = std::max(0.0, b.reference_gap - gap);
     e += linear_contact_energy(b.linear, b.linear.kn * overlap, b.linear_history);
@@ -865,13 +873,14 @@ double DemSystem::elastic_energy() const {
 InteractionCounts DemSystem::counts() const {
   InteractionCounts c;
   const Particles& p = particles_;
-  for (const Bond& b : bonds()) {
-    if (b.state == BondState::kIntact) {
+  for (std::size_t b = 0; b < bonds_.size(); ++b) {
+    if (bonds_.state[b] == BondState::kIntact) {
       ++c.bonds_intact;
     } else {
       ++c.bonds_broken;
-      const double gap = norm(branch(b.pair)) - p.radius[b.pair.i] - p.radius[b.pair.j];
-      if (gap <= b.reference_gap) ++c.contacts;
+      const PairKey& pair = bonds_.pair[b];
+      const double gap = norm(branch(pair)) - p.radius[pair.i] - p.radius[pair.j];
+      if (gap <= bonds_.reference_gap[b]) ++c.contacts;
     }
   }
   for (const Contact& k : contacts_) c.contacts += k.active;
