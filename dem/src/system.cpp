@@ -54,11 +54,6 @@ Lane pack(Value value) {
   return Lane([&](auto t) { return value(static_cast<int>(t)); });
 }
 template <class Value>
-LaneVec pack_vec(Value value) {
-  return {pack([&](int t) { return value(t).x; }), pack([&](int t) { return value(t).y; }),
-          pack([&](int t) { return value(t).z; })};
-}
-template <class Value>
 LaneMask pack_mask(Value value) {
   return pack([&](int t) { return value(t) ? 1.0 : 0.0; }) != 0.0;
 }
@@ -78,45 +73,92 @@ struct UnpackedLane {
   double operator[](int t) const { return v[t]; }
 };
 
-/// The interactions of one pack: lane t holds interaction first + t for t < count. Columns are loaded and
-/// stored only in those lanes; gathers through index(t) repeat the last interaction in the lanes past the
-/// end (their results are computed and dropped).
+/// Per-lane element offsets for a gather.
+struct LaneOffsets {
+  alignas(64) std::int32_t v[kLanes];
+};
+
+/// Lane t = base[offsets[t]]. (AVX-512 and AVX2 hardware gathers measured no faster than these inserts.)
+inline Lane gather(const double* base, const LaneOffsets& offsets) {
+  return pack([&](int t) { return base[offsets.v[t]]; });
+}
+/// Rows rows3[t] / 3 of a Vec3 array, given as element offsets 3 k.
+LaneVec gather(const std::vector<Vec3>& column, const LaneOffsets& rows3) {
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 arrays are read as arrays of doubles");
+  const double* x = reinterpret_cast<const double*>(column.data());
+  return {gather(x, rows3), gather(x + 1, rows3), gather(x + 2, rows3)};
+}
+
+/// The interactions of one pack: lanes begin .. end - 1 hold interactions first + t, the interactions
+/// lo .. hi - 1 of the pass that fall in the pack first .. first + kLanes - 1 (first a multiple of kLanes, so a
+/// pack never straddles two BlockTable blocks). Tables are loaded and stored only in those lanes; gathers
+/// through index[t] repeat the nearest of them in the other lanes (their results are computed and dropped).
 struct PackIndex {
   std::int32_t first = 0;
-  int count = 0;
+  int begin = 0, end = 0;
   LaneMask active;
+  LaneOffsets rows;  ///< first + t clamped to the lanes held
 
-  PackIndex(std::int32_t first_interaction, int interactions)
-      : first(first_interaction), count(interactions), active([&] {
+  PackIndex(std::int32_t first_interaction, std::int32_t lo, std::int32_t hi)
+      : first(first_interaction),
+        begin(static_cast<int>(std::max(lo - first_interaction, 0))),
+        end(static_cast<int>(std::min(hi - first_interaction, kLanes))),
+        active([&] {
           Lane lane([](auto t) { return static_cast<double>(t); });
-          return lane < static_cast<double>(interactions);
-        }()) {}
-  std::int32_t operator[](int t) const { return first + std::min(t, count - 1); }
+          return lane >= static_cast<double>(begin) && lane < static_cast<double>(end);
+        }()) {
+    for (int t = 0; t < kLanes; ++t) rows.v[t] = first + std::clamp(t, begin, end - 1);
+  }
+  std::int32_t operator[](int t) const { return rows.v[t]; }
 
-  Lane load(const std::vector<double>& column) const {
+  template <int Width>
+  Lane load(const BlockTable<Width>& table, Column c) const {
     Lane v = 0.0;
-    where(active, v).copy_from(column.data() + first, stdx::element_aligned);
+    where(active, v).copy_from(table.lanes(first, c), stdx::vector_aligned);
     return v;
   }
-  LaneVec load(const Vec3Column& column) const { return {load(column.x), load(column.y), load(column.z)}; }
-  void store(const Lane& v, std::vector<double>& column) const {
-    where(active, v).copy_to(column.data() + first, stdx::element_aligned);
+  template <int Width>
+  LaneVec load(const BlockTable<Width>& table, Column3 c) const {
+    return {load(table, Column{c.offset}), load(table, Column{c.offset + 1}), load(table, Column{c.offset + 2})};
   }
-  void store(const LaneVec& v, Vec3Column& column) const {
-    store(v.x, column.x), store(v.y, column.y), store(v.z, column.z);
+  /// Stores the lanes held that are set in `mask`.
+  template <int Width>
+  void store(const Lane& v, BlockTable<Width>& table, Column c, const LaneMask& mask) const {
+    where(active && mask, v).copy_to(table.lanes(first, c), stdx::vector_aligned);
+  }
+  template <int Width>
+  void store(const LaneVec& v, BlockTable<Width>& table, Column3 c, const LaneMask& mask) const {
+    store(v.x, table, Column{c.offset}, mask), store(v.y, table, Column{c.offset + 1}, mask);
+    store(v.z, table, Column{c.offset + 2}, mask);
+  }
+  template <int Width, class Field>
+  void store(const Lane& v, BlockTable<Width>& table, Field c) const {
+    store(v, table, c, active);
+  }
+  template <int Width, class Field>
+  void store(const LaneVec& v, BlockTable<Width>& table, Field c) const {
+    store(v, table, c, active);
   }
 };
 
-/// Adds piece 1's share of every delivered lane (t < count) to its sphere, in lane order, and leaves piece 2's
-/// in loads[load_offset + interaction].
-template <class KeyOf>
+/// How far ahead of its pack the force pass asks for table rows.
+constexpr std::size_t kPrefetchRows = 128;
+
+/// Runs pack(first) for the packs that hold the interactions lo .. hi - 1, aligned to kLanes.
+template <class Pack>
+void for_each_pack(std::int32_t lo, std::int32_t hi, Pack pack) {
+  for (std::int32_t first = lo - lo % kLanes; first < hi; first += kLanes) pack(first);
+}
+
+/// Adds piece 1's share of every delivered lane (index.begin <= t < index.end) to its sphere first[t], in lane
+/// order, and leaves piece 2's in loads[load_offset + interaction].
 void deliver_pack(Particles& p, std::vector<PieceLoad>& loads, std::size_t load_offset, const PackIndex& index,
-                  KeyOf key_of, const LaneMask& delivered, const LaneVec& first_force, const LaneVec& first_torque,
-                  const LaneVec& second_force, const LaneVec& second_torque) {
+                  const LaneOffsets& first, const LaneMask& delivered, const LaneVec& first_force,
+                  const LaneVec& first_torque, const LaneVec& second_force, const LaneVec& second_torque) {
   const Unpacked own_force(first_force), own_torque(first_torque), force(second_force), torque(second_torque);
-  for (int t = 0; t < index.count; ++t) {
+  for (int t = index.begin; t < index.end; ++t) {
     if (!delivered[t]) continue;
-    const std::int32_t k = key_of(index[t]).i;
+    const std::int32_t k = first.v[t];
     p.force[k] += own_force[t];
     p.torque[k] += own_torque[t];
     loads[load_offset + index[t]] = {force[t], torque[t]};
@@ -125,33 +167,50 @@ void deliver_pack(Particles& p, std::vector<PieceLoad>& loads, std::size_t load_
 
 /// Packed geometry of sphere pairs with their branch vectors, from the spheres' packed state.
 struct PackedPair {
+  LaneOffsets first, second;  ///< the spheres i and j of each lane
+  LaneOffsets first3, second3;  ///< 3 i and 3 j: their rows in the Vec3 arrays
   LaneVec branch;
   Lane distance2, distance, gap;
   Lane radius_first, radius_second;
 
   template <class KeyOf>
-  PackedPair(const DemSystem& system, const PackIndex& index, KeyOf key_of) {
-    const Particles& p = system.particles();
-    branch = pack_vec([&](int t) { return system.branch(key_of(index[t])); });
-    radius_first = pack([&](int t) { return p.radius[key_of(index[t]).i]; });
-    radius_second = pack([&](int t) { return p.radius[key_of(index[t]).j]; });
+  PackedPair(const Particles& p, const Periodicity& periodicity, const PackIndex& index, KeyOf key_of) {
+    bool shifted = false;
+    for (int t = 0; t < kLanes; ++t) {
+      const PairKey& key = key_of(index[t]);
+      first.v[t] = key.i, second.v[t] = key.j;
+      first3.v[t] = 3 * key.i, second3.v[t] = 3 * key.j;
+      shifted |= key.shift_x != 0 || key.shift_y != 0;
+    }
+    // The branch vector as DemSystem::branch computes it: x_j - x_i, then the periodic image shift (most packs
+    // have none).
+    branch = gather(p.position, second3) - gather(p.position, first3);
+    if (shifted) {
+      branch.x += pack([&](int t) { return key_of(index[t]).shift_x * periodicity.length[0]; });
+      branch.y += pack([&](int t) { return key_of(index[t]).shift_y * periodicity.length[1]; });
+    }
+    radius_first = gather(p.radius.data(), first);
+    radius_second = gather(p.radius.data(), second);
     distance2 = norm2(branch);
     distance = lane_sqrt(distance2);
     gap = distance - radius_first - radius_second;
   }
 
+  Lane min_radius() const { return lane_min(radius_first, radius_second); }
+  /// The reduced mass m_i m_j / (m_i + m_j), as DemSystem::contact_mass computes it.
+  Lane contact_mass(const Particles& p) const {
+    const Lane mass_first = gather(p.mass.data(), first), mass_second = gather(p.mass.data(), second);
+    return mass_first * mass_second / (mass_first + mass_second);
+  }
+
   /// The contact geometry and relative motion (PairGeometry) against the previous normals.
-  template <class KeyOf>
-  PairGeometry<Lane> geometry(const Particles& p, const PackIndex& index, KeyOf key_of, const LaneVec& previous_normal,
-                              double dt) const {
+  PairGeometry<Lane> geometry(const Particles& p, const LaneVec& previous_normal, double dt) const {
     PairGeometry<Lane> g;
     const LaneVec normal = branch * (1.0 / distance);
     g.arm_first = radius_first + 0.5 * gap;
     g.arm_second = radius_second + 0.5 * gap;
-    const LaneVec vi = pack_vec([&](int t) { return p.velocity[key_of(index[t]).i]; });
-    const LaneVec vj = pack_vec([&](int t) { return p.velocity[key_of(index[t]).j]; });
-    const LaneVec wi = pack_vec([&](int t) { return p.angular_velocity[key_of(index[t]).i]; });
-    const LaneVec wj = pack_vec([&](int t) { return p.angular_velocity[key_of(index[t]).j]; });
+    const LaneVec vi = gather(p.velocity, first3), vj = gather(p.velocity, second3);
+    const LaneVec wi = gather(p.angular_velocity, first3), wj = gather(p.angular_velocity, second3);
     const LaneVec velocity = vj - vi - cross(g.arm_second * wj + g.arm_first * wi, normal);
     g.motion =
         ContactMotionT<Lane>::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt);
@@ -179,7 +238,7 @@ void apply_local_damping(double alpha, const Vec3& velocity, Vec3& load) {
     if (velocity[a] != 0.0) load[a] -= alpha * std::abs(load[a]) * (velocity[a] > 0.0 ? 1.0 : -1.0);
 }
 
-constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'F', 'E', 'M', 'C', '1'};
+constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'F', 'E', 'M', 'C', '2'};
 
 using binary::read_value;
 using binary::read_vector;
@@ -259,47 +318,80 @@ void DemSystem::prescribe_velocity(std::size_t particle, const Vec3& velocity) {
   particles_.angular_velocity[particle] = {};
 }
 
-void BondColumns::resize(std::size_t n) {
-  pair.resize(n), state.resize(n), reference_gap.resize(n), normal.resize(n);
-  for (auto* c : {&linear_kn, &linear_ks, &linear_cn, &linear_cs, &radius, &kn, &ks, &normal_force, &twist_moment})
-    c->resize(n);
-  for (auto* c : {&linear_shear_force, &shear_force, &bending_moment}) c->resize(n);
-}
-
-Bond BondColumns::get(std::size_t b) const {
-  Bond bond;
-  bond.pair = pair[b];
-  bond.state = state[b];
-  bond.reference_gap = reference_gap[b];
-  bond.normal = normal.get(b);
-  bond.linear = {linear_kn[b], linear_ks[b], linear_cn[b], linear_cs[b]};
-  bond.linear_history.shear_force = linear_shear_force.get(b);
-  bond.section = bond_section_of(radius[b], kn[b], ks[b]);
-  bond.history = {normal_force[b], shear_force.get(b), twist_moment[b], bending_moment.get(b)};
-  return bond;
-}
-
 void BondColumns::set(std::size_t b, const Bond& bond) {
   pair[b] = bond.pair;
   state[b] = bond.state;
-  reference_gap[b] = bond.reference_gap;
-  normal.set(b, bond.normal);
-  linear_kn[b] = bond.linear.kn, linear_ks[b] = bond.linear.ks, linear_cn[b] = bond.linear.cn;
-  linear_cs[b] = bond.linear.cs;
-  linear_shear_force.set(b, bond.linear_history.shear_force);
-  radius[b] = bond.section.radius, kn[b] = bond.section.kn, ks[b] = bond.section.ks;
-  normal_force[b] = bond.history.normal_force, twist_moment[b] = bond.history.twist_moment;
-  shear_force.set(b, bond.history.shear_force);
-  bending_moment.set(b, bond.history.bending_moment);
+  values(b, reference_gap) = bond.reference_gap;
+  values(b, stiffness_length) = bond.stiffness_length;
+  values.set(b, normal, bond.normal);
+  values.set(b, linear_shear_force, bond.linear_history.shear_force);
+  values(b, normal_force) = bond.history.normal_force, values(b, twist_moment) = bond.history.twist_moment;
+  values.set(b, shear_force, bond.history.shear_force);
+  values.set(b, bending_moment, bond.history.bending_moment);
+}
+
+Bond DemSystem::bond_record(std::size_t b) const {
+  const BlockTable<BondColumns::kWidth>& v = bonds_.values;
+  Bond bond;
+  bond.pair = bonds_.pair[b];
+  bond.state = bonds_.state[b];
+  bond.reference_gap = v(b, BondColumns::reference_gap);
+  bond.stiffness_length = v(b, BondColumns::stiffness_length);
+  bond.normal = v.get(b, BondColumns::normal);
+  const double min_radius = std::min(particles_.radius[bond.pair.i], particles_.radius[bond.pair.j]);
+  bond.linear = make_linear_springs(params_.bonded_linear, min_radius, bond.stiffness_length,
+                                    contact_mass(bond.pair.i, bond.pair.j));
+  bond.linear_history.shear_force = v.get(b, BondColumns::linear_shear_force);
+  bond.section = make_bond_section(params_.bond, min_radius, bond.stiffness_length);
+  bond.history = {v(b, BondColumns::normal_force), v.get(b, BondColumns::shear_force),
+                  v(b, BondColumns::twist_moment), v.get(b, BondColumns::bending_moment)};
+  return bond;
+}
+
+void ContactColumns::set(std::size_t c, const Contact& contact) {
+  pair[c] = contact.pair;
+  active[c] = contact.active;
+  values(c, stiffness_length) = contact.stiffness_length;
+  values.set(c, normal, contact.normal);
+  values.set(c, shear_force, contact.history.shear_force);
+}
+
+Contact DemSystem::contact_record(std::size_t c) const {
+  const BlockTable<ContactColumns::kWidth>& v = contacts_.values;
+  Contact contact;
+  contact.pair = contacts_.pair[c];
+  contact.active = contacts_.active[c];
+  contact.stiffness_length = v(c, ContactColumns::stiffness_length);
+  contact.normal = v.get(c, ContactColumns::normal);
+  if (contact.active) {
+    const PairKey& key = contact.pair;
+    contact.springs = make_linear_springs(params_.contact, std::min(particles_.radius[key.i], particles_.radius[key.j]),
+                                          contact.stiffness_length, contact_mass(key.i, key.j));
+  }
+  contact.history.shear_force = v.get(c, ContactColumns::shear_force);
+  return contact;
+}
+
+/// Records rebuilt from the engine's columns when `revision` has moved since they were made.
+template <class Record, class MakeRecord>
+const std::vector<Record>& refresh_records(std::vector<Record>& records, std::int64_t& made_at, std::int64_t revision,
+                                           std::size_t count, MakeRecord make) {
+  if (made_at != revision) {
+    records.resize(count);
+    for (std::size_t k = 0; k < count; ++k) records[k] = make(k);
+    made_at = revision;
+  }
+  return records;
 }
 
 const std::vector<Bond>& DemSystem::bonds() const {
-  if (bond_records_revision_ != bond_revision_) {
-    bond_records_.resize(bonds_.size());
-    for (std::size_t b = 0; b < bonds_.size(); ++b) bond_records_[b] = bonds_.get(b);
-    bond_records_revision_ = bond_revision_;
-  }
-  return bond_records_;
+  return refresh_records(bond_records_, bond_records_revision_, revision_, bonds_.size(),
+                         [this](std::size_t b) { return bond_record(b); });
+}
+
+const std::vector<Contact>& DemSystem::contacts() const {
+  return refresh_records(contact_records_, contact_records_revision_, revision_, contacts_.size(),
+                         [this](std::size_t c) { return contact_record(c); });
 }
 
 Vec3 DemSystem::branch(const PairKey& key) const {
@@ -443,35 +535,31 @@ void DemSystem::bond_initial_contacts() {
     const double ri = particles_.radius[key.i], rj = particles_.radius[key.j];
     const double gap = distance - ri - rj;
     if (gap > params_.bond_gap) continue;
-    const double length = stiffness_length(ri, rj, distance);
     Bond b;
     b.pair = key;
     b.reference_gap = gap;
+    b.stiffness_length = stiffness_length(ri, rj, distance);
     b.normal = branch(key) * (1.0 / distance);
-    b.linear = make_linear_springs(params_.bonded_linear, std::min(ri, rj), length, contact_mass(key.i, key.j));
-    b.section = make_bond_section(params_.bond, std::min(ri, rj), length);
     bonds.push_back(b);
   }
   bonds_.resize(bonds.size());
   for (std::size_t b = 0; b < bonds.size(); ++b) bonds_.set(b, bonds[b]);
-  ++bond_revision_;
+  ++revision_;
 }
 
 void DemSystem::rebuild_neighbours() {
   collect_pairs(max_range_ + skin_, candidates_);
-  previous_contacts_.swap(contacts_);
+  std::swap(previous_contacts_, contacts_);
   contacts_.clear();
   std::size_t b = 0, c = 0;
   for (const PairKey& key : candidates_) {
     while (b < bonds_.size() && bonds_.pair[b] < key) ++b;
     if (b < bonds_.size() && bonds_.pair[b] == key) continue;  // bonded pairs live in bonds_
-    while (c < previous_contacts_.size() && previous_contacts_[c].pair < key) ++c;
-    if (c < previous_contacts_.size() && previous_contacts_[c].pair == key) {
-      contacts_.push_back(previous_contacts_[c]);
+    while (c < previous_contacts_.size() && previous_contacts_.pair[c] < key) ++c;
+    if (c < previous_contacts_.size() && previous_contacts_.pair[c] == key) {
+      contacts_.append(previous_contacts_, c);
     } else {
-      Contact fresh;
-      fresh.pair = key;
-      contacts_.push_back(fresh);
+      contacts_.append(key);
     }
   }
   previous_wall_contacts_.swap(wall_contacts_);
@@ -494,6 +582,7 @@ void DemSystem::rebuild_neighbours() {
                            previous_wall_contacts_[w_prev].particle == key.particle;
       wall_contacts_.push_back(carried ? previous_wall_contacts_[w_prev] : key);
     }
+  ++revision_;
   build_interaction_index();
   if (initialized_) smallest_stable_dt_ = std::min(smallest_stable_dt_, stable_limit());
   reference_positions_ = particles_.position;
@@ -516,9 +605,9 @@ void DemSystem::build_interaction_index() {
     for (std::size_t k = 0; k < n; ++k) offsets[k + 1] += offsets[k];
   };
   ranges(bond_offsets_, nb, [&](std::size_t e) { return bonds_.pair[e].i; });
-  ranges(contact_offsets_, nc, [&](std::size_t e) { return contacts_[e].pair.i; });
+  ranges(contact_offsets_, nc, [&](std::size_t e) { return contacts_.pair[e].i; });
   ranges(wall_offsets_, wall_contacts_.size(), [&](std::size_t e) { return wall_contacts_[e].particle; });
-  const auto second_of = [&](std::size_t e) { return e < nb ? bonds_.pair[e].j : contacts_[e - nb].pair.j; };
+  const auto second_of = [&](std::size_t e) { return e < nb ? bonds_.pair[e].j : contacts_.pair[e - nb].j; };
   ranges(second_offsets_, nb + nc, second_of);
   second_entries_.resize(nb + nc);
   fill_.assign(second_offsets_.begin(), second_offsets_.end() - 1);
@@ -529,22 +618,25 @@ void DemSystem::build_interaction_index() {
 
 // One pack of bonds (parallel bond plus its linear group, dem-model.md §1.4-§1.5). Piece 1's share is
 // added to its sphere in bond order, piece 2's is left in second_loads_.
-__attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, int count, double increment_dt,
-                                                   const BondStrength& strength) {
+__attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
+                                                   double increment_dt, const BondStrength& strength) {
+  const PackIndex index(first, lo, hi);
   Particles& p = particles_;
   BondColumns& bonds = bonds_;
-  const PackIndex index(first, count);
+  BlockTable<BondColumns::kWidth>& values = bonds.values;
+  values.prefetch(static_cast<std::size_t>(first) + kPrefetchRows);
   const auto key_of = [&](std::int32_t b) -> const PairKey& { return bonds.pair[b]; };
-  const PackedPair pair(*this, index, key_of);
-  const PairGeometry<Lane> g = pair.geometry(p, index, key_of, index.load(bonds.normal), increment_dt);
+  const PackedPair pair(p, periodicity_, index, key_of);
+  const PairGeometry<Lane> g = pair.geometry(p, index.load(values, bonds.normal), increment_dt);
 
-  const BondSectionT<Lane> section =
-      bond_section_of(index.load(bonds.radius), index.load(bonds.kn), index.load(bonds.ks));
+  // Springs and section from L, the radii and the masses, exactly as bond_record derives them.
+  const Lane length = index.load(values, bonds.stiffness_length);
+  const BondSectionT<Lane> section = make_bond_section(params_.bond, pair.min_radius(), length);
   BondHistoryT<Lane> history;
-  history.normal_force = index.load(bonds.normal_force);
-  history.shear_force = index.load(bonds.shear_force);
-  history.twist_moment = index.load(bonds.twist_moment);
-  history.bending_moment = index.load(bonds.bending_moment);
+  history.normal_force = index.load(values, bonds.normal_force);
+  history.shear_force = index.load(values, bonds.shear_force);
+  history.twist_moment = index.load(values, bonds.twist_moment);
+  history.bending_moment = index.load(values, bonds.bending_moment);
   const LaneMask intact = pack_mask([&](int t) { return bonds.state[index[t]] == BondState::kIntact; });
 
   const BondLoadT<Lane> bl = parallel_bond_step(section, history, g.motion);
@@ -552,10 +644,10 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, int count
   // A bond that fails takes its force and moment with it (dem-model.md §1.5); a broken one keeps zeros.
   const LaneMask holds = intact && !failure.tension && !failure.shear;
 
-  const LinearSpringsT<Lane> springs{index.load(bonds.linear_kn), index.load(bonds.linear_ks),
-                                     index.load(bonds.linear_cn), index.load(bonds.linear_cs)};
-  LinearHistoryT<Lane> linear_history{index.load(bonds.linear_shear_force)};
-  const Lane overlap = index.load(bonds.reference_gap) - g.motion.gap;
+  const LinearSpringsT<Lane> springs =
+      make_linear_springs(params_.bonded_linear, pair.min_radius(), length, pair.contact_mass(p));
+  LinearHistoryT<Lane> linear_history{index.load(values, bonds.linear_shear_force)};
+  const Lane overlap = index.load(values, bonds.reference_gap) - g.motion.gap;
   const LaneMask touching = overlap >= 0.0;
   const LaneVec linear = linear_contact_step(params_.bonded_linear, springs, overlap, linear_history, g.motion);
   // Apart from the reference gap the linear group carries no spring force; its dashpots act while bonded.
@@ -564,74 +656,71 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, int count
   const LaneVec moment = select(holds, bl.moment, LaneVec{});
   const LaneVec lever = g.lever(force);
 
-  index.store(g.motion.normal, bonds.normal);
-  index.store(select(touching, linear_history.shear_force, LaneVec{}), bonds.linear_shear_force);
-  index.store(select(holds, history.normal_force, Lane(0.0)), bonds.normal_force);
-  index.store(select(holds, history.shear_force, LaneVec{}), bonds.shear_force);
-  index.store(select(holds, history.twist_moment, Lane(0.0)), bonds.twist_moment);
-  index.store(select(holds, history.bending_moment, LaneVec{}), bonds.bending_moment);
+  index.store(g.motion.normal, values, bonds.normal);
+  index.store(select(touching, linear_history.shear_force, LaneVec{}), values, bonds.linear_shear_force);
+  index.store(select(holds, history.normal_force, Lane(0.0)), values, bonds.normal_force);
+  index.store(select(holds, history.shear_force, LaneVec{}), values, bonds.shear_force);
+  index.store(select(holds, history.twist_moment, Lane(0.0)), values, bonds.twist_moment);
+  index.store(select(holds, history.bending_moment, LaneVec{}), values, bonds.bending_moment);
   const LaneMask breaking = intact && !holds;
   if (any_of(breaking))
-    for (int t = 0; t < count; ++t)
+    for (int t = index.begin; t < index.end; ++t)
       if (breaking[t]) {
         bonds.state[index[t]] = failure.tension[t] ? BondState::kBrokenTension : BondState::kBrokenShear;
 #pragma omp critical(dem_bond_breaks)
         broken_this_step_.push_back(index[t]);
       }
-  deliver_pack(p, second_loads_, 0, index, key_of, index.active, -force, -(g.arm_first * lever + moment), force,
+  deliver_pack(p, second_loads_, 0, index, pair.first, index.active, -force, -(g.arm_first * lever + moment), force,
                moment - g.arm_second * lever);
 }
 
 // One pack of unbonded sphere-sphere contacts (linear model, dem-model.md §1.1, §1.3-§1.4). A contact is
 // engaged below the reference gap; it gets its springs when it engages and loses them (and its history)
 // when it separates, which happens in scalar code since it is rare.
-__attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, int count, double increment_dt) {
+__attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
+                                                      double increment_dt) {
+  const PackIndex index(first, lo, hi);
   Particles& p = particles_;
+  ContactColumns& contacts = contacts_;
+  BlockTable<ContactColumns::kWidth>& values = contacts.values;
+  values.prefetch(static_cast<std::size_t>(first) + kPrefetchRows);
   const std::size_t nb = bonds_.size();
   const double contact_gap = params_.contact_reference_gap;
-  const PackIndex index(first, count);
-  const auto key_of = [&](std::int32_t c) -> const PairKey& { return contacts_[c].pair; };
-  const auto contact = [&](int t) -> Contact& { return contacts_[index[t]]; };
-  const PackedPair pair(*this, index, key_of);
+  const auto key_of = [&](std::int32_t c) -> const PairKey& { return contacts.pair[c]; };
+  const PackedPair pair(p, periodicity_, index, key_of);
   const Lane reach = pair.radius_first + pair.radius_second + contact_gap;
   const Lane overlap = contact_gap - pair.gap;
   // Most list entries are near misses: their geometry is never needed.
   const LaneMask engaged = pair.distance2 <= reach * reach && overlap >= 0.0;
   const UnpackedLane gap(pair.gap);
   bool any = false;
-  for (int t = 0; t < count; ++t) {
-    Contact& c = contact(t);
+  for (int t = index.begin; t < index.end; ++t) {
+    const std::int32_t c = index[t];
     if (!engaged[t]) {
-      if (c.active) c = Contact{c.pair, 0, {}, {}, {}};
-      second_loads_[nb + index[t]] = PieceLoad{};
+      if (contacts.active[c]) contacts.active[c] = 0, values.clear_row(c);
+      second_loads_[nb + c] = PieceLoad{};
       continue;
     }
     any = true;
-    if (!c.active) {  // a new linear contact below the reference gap (dem-model.md §1.1)
-      const double ri = p.radius[c.pair.i], rj = p.radius[c.pair.j];
-      c.springs = make_linear_springs(params_.contact, std::min(ri, rj), stiffness_length(ri, rj, ri + rj + gap[t]),
-                                      contact_mass(c.pair.i, c.pair.j));
-      c.active = 1;  // its history is zero, so the turn from the unset normal carries nothing
+    if (!contacts.active[c]) {  // a new linear contact below the reference gap (dem-model.md §1.1)
+      const double ri = pair.radius_first[t], rj = pair.radius_second[t];
+      contacts.active[c] = 1;  // its history is zero, so the turn from the unset normal carries nothing
+      values(c, contacts.stiffness_length) = stiffness_length(ri, rj, ri + rj + gap[t]);
     }
   }
   if (!any) return;
-  const PairGeometry<Lane> g =
-      pair.geometry(p, index, key_of, pack_vec([&](int t) { return contact(t).normal; }), increment_dt);
-  LinearSpringsT<Lane> springs;
-  springs.kn = pack([&](int t) { return contact(t).springs.kn; });
-  springs.ks = pack([&](int t) { return contact(t).springs.ks; });
-  springs.cn = pack([&](int t) { return contact(t).springs.cn; });
-  springs.cs = pack([&](int t) { return contact(t).springs.cs; });
-  LinearHistoryT<Lane> history{pack_vec([&](int t) { return contact(t).history.shear_force; })};
+  const PairGeometry<Lane> g = pair.geometry(p, index.load(values, contacts.normal), increment_dt);
+  // Springs from L, the radii and the masses, exactly as contact_record derives them (a unit length in the
+  // lanes not engaged keeps their dropped arithmetic finite).
+  const Lane length = select(engaged, index.load(values, contacts.stiffness_length), Lane(1.0));
+  const LinearSpringsT<Lane> springs =
+      make_linear_springs(params_.contact, pair.min_radius(), length, pair.contact_mass(p));
+  LinearHistoryT<Lane> history{index.load(values, contacts.shear_force)};
   const LaneVec force = linear_contact_step(params_.contact, springs, overlap, history, g.motion);
   const LaneVec lever = g.lever(force);
-  const Unpacked normal(g.motion.normal), shear(history.shear_force);
-  for (int t = 0; t < count; ++t) {
-    if (!engaged[t]) continue;
-    contact(t).normal = normal[t];
-    contact(t).history.shear_force = shear[t];
-  }
-  deliver_pack(p, second_loads_, nb, index, key_of, engaged, -force, -(g.arm_first * lever), force,
+  index.store(g.motion.normal, values, contacts.normal, engaged);
+  index.store(history.shear_force, values, contacts.shear_force, engaged);
+  deliver_pack(p, second_loads_, nb, index, pair.first, engaged, -force, -(g.arm_first * lever), force,
                -(g.arm_second * lever));
 }
 
@@ -641,7 +730,7 @@ void DemSystem::compute_forces(double increment_dt) {
   const double alpha = params_.local_damping;
   const BondStrength strength(params_.bond);
   broken_this_step_.clear();
-  ++bond_revision_;
+  ++revision_;
 
 #pragma omp parallel if (n_i >= kParallelThreshold)
   {
@@ -651,10 +740,14 @@ void DemSystem::compute_forces(double increment_dt) {
     const std::int64_t threads = omp_get_num_threads(), thread = omp_get_thread_num();
     const std::int64_t begin = n_i * thread / threads, end = n_i * (thread + 1) / threads;
     for (std::int64_t k = begin; k < end; ++k) p.force[k] = p.torque[k] = {};
-    for (std::int32_t b = bond_offsets_[begin]; b < bond_offsets_[end]; b += kLanes)
-      bond_pack(b, std::min(kLanes, bond_offsets_[end] - b), increment_dt, strength);
-    for (std::int32_t c = contact_offsets_[begin]; c < contact_offsets_[end]; c += kLanes)
-      contact_pack(c, std::min(kLanes, contact_offsets_[end] - c), increment_dt);
+    const std::int32_t bonds_lo = bond_offsets_[begin], bonds_hi = bond_offsets_[end];
+    for_each_pack(bonds_lo, bonds_hi, [&](std::int32_t first) {
+      bond_pack(first, bonds_lo, bonds_hi, increment_dt, strength);
+    });
+    const std::int32_t contacts_lo = contact_offsets_[begin], contacts_hi = contact_offsets_[end];
+    for_each_pack(contacts_lo, contacts_hi, [&](std::int32_t first) {
+      contact_pack(first, contacts_lo, contacts_hi, increment_dt);
+    });
     for (std::int32_t w = wall_offsets_[begin]; w < wall_offsets_[end]; ++w) {
       WallContact& wc = wall_contacts_[w];
       const PairGeometry<double> g = wall_geometry(p, walls_[wc.wall], wc.particle, increment_dt);
@@ -736,15 +829,18 @@ double DemSystem::stable_limit() const {
     rotation[k].damping += s.cs * arm2;
   };
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
-    const Bond b = bonds_.get(k);
+    const Bond b = bond_record(k);
     const bool intact = b.state == BondState::kIntact;
     const double kt = intact ? std::max(b.section.normal_stiffness(), b.section.shear_stiffness()) : 0.0;
     const double kr = intact ? std::max(b.section.bending_stiffness(), b.section.twist_stiffness()) : 0.0;
     add(b.pair.i, b.linear, kt, kr);
     add(b.pair.j, b.linear, kt, kr);
   }
-  for (const Contact& c : contacts_)
-    if (c.active) add(c.pair.i, c.springs, 0, 0), add(c.pair.j, c.springs, 0, 0);
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    if (!contacts_.active[k]) continue;
+    const Contact c = contact_record(k);
+    add(c.pair.i, c.springs, 0, 0), add(c.pair.j, c.springs, 0, 0);
+  }
   for (const WallContact& c : wall_contacts_)
     if (c.active) add(c.particle, c.springs, 0, 0);
   const auto limit_of = [](double inertia, const Dof& dof) {
@@ -850,14 +946,15 @@ double DemSystem::elastic_energy() const {
   const Particles& p = particles_;
   double e = 0;
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
-    const Bond b = bonds_.get(k);
+    const Bond b = bond_record(k);
     const double gap = norm(branch(b.pair)) - p.radius[b.pair.i] - p.radius[b.pair.j];
     const double overlap = std::max(0.0, b.reference_gap - gap);
     e += linear_contact_energy(b.linear, b.linear.kn * overlap, b.linear_history);
     if (b.state == BondState::kIntact) e += parallel_bond_energy(b.section, b.history);
   }
-  for (const Contact& c : contacts_) {
-    if (!c.active) continue;
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    if (!contacts_.active[k]) continue;
+    const Contact c = contact_record(k);
     const double gap = norm(branch(c.pair)) - p.radius[c.pair.i] - p.radius[c.pair.j];
     e += linear_contact_energy(c.springs, c.springs.kn * std::max(0.0, params_.contact_reference_gap - gap), c.history);
   }
@@ -880,10 +977,10 @@ InteractionCounts DemSystem::counts() const {
       ++c.bonds_broken;
       const PairKey& pair = bonds_.pair[b];
       const double gap = norm(branch(pair)) - p.radius[pair.i] - p.radius[pair.j];
-      if (gap <= bonds_.reference_gap[b]) ++c.contacts;
+      if (gap <= bonds_(b, BondColumns::reference_gap)) ++c.contacts;
     }
   }
-  for (const Contact& k : contacts_) c.contacts += k.active;
+  for (const std::uint8_t active : contacts_.active) c.contacts += active;
   for (const WallContact& k : wall_contacts_) c.wall_contacts += k.active;
   return c;
 }
@@ -901,7 +998,7 @@ void DemSystem::save_checkpoint(std::ostream& out) const {
   write_vector(out, walls_);
   write_vector(out, wall_forces_);
   write_vector(out, bonds());
-  write_vector(out, contacts_);
+  write_vector(out, contacts());
   write_vector(out, wall_contacts_);
   write_vector(out, breaks_);
   if (!out) throw InputError("cannot write the checkpoint");
@@ -927,7 +1024,8 @@ void DemSystem::load_checkpoint(std::istream& in) {
   read_vector(in, wall_forces_);
   std::vector<Bond> bonds;
   read_vector(in, bonds);
-  read_vector(in, contacts_);
+  std::vector<Contact> contacts;
+  read_vector(in, contacts);
   read_vector(in, wall_contacts_);
   read_vector(in, breaks_);
   for (const auto* v : {&p.position, &p.velocity, &p.force})
@@ -936,7 +1034,12 @@ void DemSystem::load_checkpoint(std::istream& in) {
     throw InputError(fmt::format("checkpoint holds {} walls and {} bonds, this set-up {} and {}", walls_.size(),
                                  bonds.size(), walls, bonds_.size()));
   for (std::size_t b = 0; b < bonds.size(); ++b) bonds_.set(b, bonds[b]);
-  ++bond_revision_;
+  contacts_.clear();
+  for (const Contact& contact : contacts) {
+    contacts_.append(contact.pair);
+    contacts_.set(contacts_.size() - 1, contact);
+  }
+  ++revision_;
   // Lists are rebuilt from the restored state; contacts carry their history over by key, and a
   // rebuild at a different step changes no force (inactive list entries carry exactly zero load).
   const double smallest = smallest_stable_dt_;

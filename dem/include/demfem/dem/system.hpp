@@ -64,40 +64,90 @@ struct PairKey {
 struct Bond {
   PairKey pair;
   BondState state = BondState::kIntact;
-  double reference_gap = 0;  ///< gap at bonding: the linear group is force-free there (DESIGN.md §4)
-  Vec3 normal;               ///< contact normal of the last step (carries the history with the plane)
-  LinearSprings linear;
+  double reference_gap = 0;     ///< gap at bonding: the linear group is force-free there (DESIGN.md §4)
+  double stiffness_length = 0;  ///< L of k = E A / L (dem-model.md §1.3), fixed at bonding
+  Vec3 normal;                  ///< contact normal of the last step (carries the history with the plane)
+  LinearSprings linear;         ///< from L, the radii and the masses
   LinearHistory linear_history;
-  BondSection section;
+  BondSection section;  ///< from L and the radii
   BondHistory history;
 };
 
-/// One Vec3 per row, stored by component.
-struct Vec3Column {
-  std::vector<double> x, y, z;
-
-  Vec3 get(std::size_t k) const { return {x[k], y[k], z[k]}; }
-  void set(std::size_t k, const Vec3& v) { x[k] = v.x, y[k] = v.y, z[k] = v.z; }
-  void resize(std::size_t n) { x.resize(n), y.resize(n), z.resize(n); }
+/// Where a double field (Column) or three consecutive ones holding a Vec3 (Column3) lie in a BlockTable row.
+struct Column {
+  int offset;
+};
+struct Column3 {
+  int offset;
 };
 
-/// The bonds stored by field (structure of arrays), so that the force pass loads a pack of consecutive
-/// bonds with one vector load per field. get/set translate to and from Bond records; they and resize are
-/// the one place that lists the fields.
+/// Rows of Width doubles, stored in blocks of kRows rows and field by field inside a block (an array of
+/// structures of arrays). The force pass loads one field of a pack of consecutive rows with one aligned vector
+/// load, and the whole table streams through the cache as one array: a column per field was two dozen streams,
+/// more than the hardware prefetcher follows.
+template <int Width>
+class BlockTable {
+ public:
+  static constexpr int kRows = 8;  ///< the widest pack of doubles (AVX-512); narrower packs divide it
+
+  std::size_t size() const { return rows_; }
+  void resize(std::size_t rows) {
+    blocks_.resize((rows + kRows - 1) / kRows);
+    rows_ = rows;
+  }
+  double& operator()(std::size_t row, Column c) { return blocks_[row / kRows].value[c.offset][row % kRows]; }
+  double operator()(std::size_t row, Column c) const { return blocks_[row / kRows].value[c.offset][row % kRows]; }
+  /// Field c of rows row, row + 1, ... up to the end of row's block, contiguous.
+  const double* lanes(std::size_t row, Column c) const { return &blocks_[row / kRows].value[c.offset][row % kRows]; }
+  double* lanes(std::size_t row, Column c) { return &blocks_[row / kRows].value[c.offset][row % kRows]; }
+  /// Asks the cache for row's block (a single stream still outruns the hardware prefetcher).
+  void prefetch(std::size_t row) const {
+    if (row >= rows_) return;
+    for (const auto& field : blocks_[row / kRows].value) __builtin_prefetch(field, 1);
+  }
+  void copy_row(std::size_t row, const BlockTable& from, std::size_t from_row) {
+    for (int f = 0; f < Width; ++f) (*this)(row, Column{f}) = from(from_row, Column{f});
+  }
+  void clear_row(std::size_t row) {
+    for (int f = 0; f < Width; ++f) (*this)(row, Column{f}) = 0.0;
+  }
+  Vec3 get(std::size_t row, Column3 c) const {
+    return {(*this)(row, Column{c.offset}), (*this)(row, Column{c.offset + 1}), (*this)(row, Column{c.offset + 2})};
+  }
+  void set(std::size_t row, Column3 c, const Vec3& v) {
+    (*this)(row, Column{c.offset}) = v.x, (*this)(row, Column{c.offset + 1}) = v.y, (*this)(row, Column{c.offset + 2}) = v.z;
+  }
+
+ private:
+  struct alignas(64) Block {
+    double value[Width][kRows];
+  };
+  std::vector<Block> blocks_;
+  std::size_t rows_ = 0;
+};
+
+/// The bonds: keys and states as arrays, the per-bond doubles in a BlockTable, so that the force pass loads a
+/// pack of consecutive bonds with one vector load per field. Springs and section are not stored: they follow
+/// from the stiffness length, the radii and the masses (DemSystem::bond_record). The column list below and
+/// DemSystem::bond_record / set are the one place that lists the fields.
 struct BondColumns {
+  static constexpr Column reference_gap{0}, stiffness_length{1};
+  static constexpr Column3 normal{2};
+  static constexpr Column3 linear_shear_force{5};
+  static constexpr Column normal_force{8};
+  static constexpr Column3 shear_force{9};
+  static constexpr Column twist_moment{12};
+  static constexpr Column3 bending_moment{13};
+  static constexpr int kWidth = 16;
+
   std::vector<PairKey> pair;
   std::vector<BondState> state;
-  std::vector<double> reference_gap;
-  Vec3Column normal;
-  std::vector<double> linear_kn, linear_ks, linear_cn, linear_cs;
-  Vec3Column linear_shear_force;
-  std::vector<double> radius, kn, ks;  // the section (bond_section_of)
-  std::vector<double> normal_force, twist_moment;
-  Vec3Column shear_force, bending_moment;
+  BlockTable<kWidth> values;
 
   std::size_t size() const { return pair.size(); }
-  void resize(std::size_t n);
-  Bond get(std::size_t b) const;
+  void resize(std::size_t n) { pair.resize(n), state.resize(n), values.resize(n); }
+  double operator()(std::size_t b, Column c) const { return values(b, c); }
+  /// Stores the record's state (its springs and section are derived, not stored).
   void set(std::size_t b, const Bond& bond);
 };
 
@@ -105,9 +155,39 @@ struct BondColumns {
 struct Contact {
   PairKey pair;
   std::uint8_t active = 0;
-  Vec3 normal;  ///< contact normal of the last step
-  LinearSprings springs;
+  double stiffness_length = 0;  ///< L of k = E A / L, fixed when the contact engages (0 while inactive)
+  Vec3 normal;                  ///< contact normal of the last step
+  LinearSprings springs;        ///< from L, the radii and the masses
   LinearHistory history;
+};
+
+/// The unbonded contacts, stored as the bonds are (BondColumns): springs follow from the stiffness length, the
+/// radii and the masses (DemSystem::contact_record). The column list below, set and contact_record are the
+/// one place that lists the fields.
+struct ContactColumns {
+  static constexpr Column stiffness_length{0};
+  static constexpr Column3 normal{1};
+  static constexpr Column3 shear_force{4};
+  static constexpr int kWidth = 7;
+
+  std::vector<PairKey> pair;
+  std::vector<std::uint8_t> active;
+  BlockTable<kWidth> values;
+
+  std::size_t size() const { return pair.size(); }
+  void clear() { pair.clear(), active.clear(), values.resize(0); }
+  /// Appends contact c of `from` (its whole state), or an inactive contact of `key`.
+  void append(const ContactColumns& from, std::size_t c) {
+    append(from.pair[c]);
+    active.back() = from.active[c];
+    values.copy_row(size() - 1, from.values, c);
+  }
+  void append(const PairKey& key) {
+    pair.push_back(key), active.push_back(0), values.resize(pair.size());
+    values.clear_row(size() - 1);
+  }
+  /// Stores the record's state (its springs are derived, not stored).
+  void set(std::size_t c, const Contact& contact);
 };
 
 struct WallContact {
@@ -176,7 +256,11 @@ class DemSystem {
   /// The bonds as records, refreshed from the engine's columns when the state has changed since the last
   /// call (not safe to call from two threads at once).
   const std::vector<Bond>& bonds() const;
-  const std::vector<Contact>& contacts() const { return contacts_; }
+  /// Bond b as a record, its springs and section derived as the force pass derives them.
+  Bond bond_record(std::size_t b) const;
+  const std::vector<Contact>& contacts() const;
+  /// Contact c as a record, its springs derived as the force pass derives them.
+  Contact contact_record(std::size_t c) const;
   const std::vector<WallContact>& wall_contacts() const { return wall_contacts_; }
   const std::vector<BondBreak>& breaks() const { return breaks_; }
   /// Load of bond b on its piece 2 (sphere pair.j) in the last step.
@@ -201,9 +285,10 @@ class DemSystem {
   void collect_pairs(double extra_range, std::vector<PairKey>& out);
   void build_interaction_index();
   void compute_forces(double increment_dt);
-  /// Pass-1 force work on interactions first .. first + count - 1 (count <= the pack width).
-  void bond_pack(std::int32_t first, int count, double increment_dt, const BondStrength& strength);
-  void contact_pack(std::int32_t first, int count, double increment_dt);
+  /// Pass-1 force work on the interactions lo .. hi - 1 that fall in the pack starting at `first` (system.cpp).
+  void bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt,
+                 const BondStrength& strength);
+  void contact_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt);
   double stable_limit() const;
   double stiffness_length(double radius_i, double radius_j, double distance) const;
   double contact_mass(std::size_t i, std::size_t j) const;
@@ -214,10 +299,11 @@ class DemSystem {
   std::vector<Wall> walls_;
   std::vector<Vec3> wall_forces_;
   BondColumns bonds_;
+  ContactColumns contacts_;
+  std::int64_t revision_ = 0;  // changes whenever bonds_ or contacts_ may have
   mutable std::vector<Bond> bond_records_;  // bonds() as of bond_records_revision_
-  mutable std::int64_t bond_records_revision_ = -1;
-  std::int64_t bond_revision_ = 0;  // changes whenever bonds_ may have
-  std::vector<Contact> contacts_;
+  mutable std::vector<Contact> contact_records_;  // contacts() as of contact_records_revision_
+  mutable std::int64_t bond_records_revision_ = -1, contact_records_revision_ = -1;
   std::vector<WallContact> wall_contacts_;
   std::vector<BondBreak> breaks_;
 
@@ -240,7 +326,7 @@ class DemSystem {
 
   // Rebuild scratch (kept to reuse capacity).
   std::vector<PairKey> candidates_;
-  std::vector<Contact> previous_contacts_;
+  ContactColumns previous_contacts_;
   std::vector<WallContact> previous_wall_contacts_;
   std::vector<std::int32_t> cell_of_, cell_start_, cell_particles_;
   std::vector<Vec3> wrapped_;

@@ -40,13 +40,14 @@ using LinearSprings = LinearSpringsT<double>;
 /// Deformability form k_n = E pi r^2 / L (dem-model.md §1.3; r = min radius, or R for a wall;
 /// L = the stiffness length chosen by the engine), k_s = k_n / k*, and the dashpots
 /// c = 2 beta sqrt(m_c k) with m_c the contact's reduced mass (dem-model.md §1.4).
-inline LinearSprings make_linear_springs(const LinearContactParams& p, double area_radius, double length,
-                                         double contact_mass) {
-  LinearSprings s;
+template <class T>
+LinearSpringsT<T> make_linear_springs(const LinearContactParams& p, const T& area_radius, const T& length,
+                                      const T& contact_mass) {
+  LinearSpringsT<T> s;
   s.kn = p.young_modulus * kPi * area_radius * area_radius / length;
   s.ks = s.kn / p.stiffness_ratio;
-  s.cn = 2.0 * p.normal_damping_ratio * std::sqrt(contact_mass * s.kn);
-  s.cs = 2.0 * p.shear_damping_ratio * std::sqrt(contact_mass * s.ks);
+  s.cn = 2.0 * p.normal_damping_ratio * lane_sqrt(contact_mass * s.kn);
+  s.cs = 2.0 * p.shear_damping_ratio * lane_sqrt(contact_mass * s.ks);
   return s;
 }
 

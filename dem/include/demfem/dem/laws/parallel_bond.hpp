@@ -53,27 +53,21 @@ struct BondSectionT {
 using BondSection = BondSectionT<double>;
 
 /// Section of a bond between spheres of radii whose minimum is min_radius (ball-ball; dem-model.md §1.2)
-/// with stiffness length L (dem-model.md §1.3).
-/// The section of radius R̄ with stiffnesses k̄_n, k̄_s: everything else follows from these three, so the
-/// engine stores only them.
+/// with stiffness length L (dem-model.md §1.3): R̄ = λ min_radius, k̄_n = Ē*/L, k̄_s = k̄_n/κ̄*. The engine
+/// stores only L and derives the section every step, which moves fewer bytes than loading it.
 template <class T>
-BondSectionT<T> bond_section_of(const T& radius, const T& kn, const T& ks) {
+BondSectionT<T> make_bond_section(const ParallelBondParams& p, const T& min_radius, const T& length) {
   BondSectionT<T> b;
-  b.radius = radius;
+  b.radius = p.radius_multiplier * min_radius;
   b.area = kPi * b.radius * b.radius;
   b.inertia = 0.25 * b.area * b.radius * b.radius;
   b.polar_inertia = 2.0 * b.inertia;
   b.inverse_area = 1.0 / b.area;
   b.bending_stress_factor = b.radius / b.inertia;
   b.twist_stress_factor = b.radius / b.polar_inertia;
-  b.kn = kn;
-  b.ks = ks;
+  b.kn = p.young_modulus / length;
+  b.ks = b.kn / p.stiffness_ratio;
   return b;
-}
-
-inline BondSection make_bond_section(const ParallelBondParams& p, double min_radius, double length) {
-  const double kn = p.young_modulus / length;
-  return bond_section_of(p.radius_multiplier * min_radius, kn, kn / p.stiffness_ratio);
 }
 
 /// Per-bond history on piece 2: F̄_n (compression positive), F̄_s, M̄_t (about the normal), M̄_b.
