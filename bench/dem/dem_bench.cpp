@@ -1,5 +1,7 @@
 // bench/dem: throughput of the DEM engine. Not a test: figures are printed, not asserted.
 //   dem_bench sc|fcc [steps]          the peer scene of ../shared/research/dem-peer-scene.md
+//   dem_bench fcc-bonded [steps]      the FCC peer scene with a parallel bond on every lattice contact
+//                                     (Table 1 defaults), Yade's bench/dem/yade_bonded_fcc.py scene
 //   dem_bench bonded SPHERES.csv [steps]   uniaxial compression of a bonded sphere model, Table 1 defaults
 #include <sys/resource.h>
 
@@ -47,16 +49,27 @@ void report(const std::string& scene, const demfem::dem::DemSystem& system, long
 int main(int argc, char** argv) {
   return demfem::run_guarded("dem_bench", [&]() -> int {
     const std::string scene = argc > 1 ? argv[1] : "";
-    if (scene == "sc" || scene == "fcc") {
+    if (scene == "sc" || scene == "fcc" || scene == "fcc-bonded") {
       const auto lattice =
           scene == "sc" ? demfem::dem::PeerLattice::kSimpleCubic : demfem::dem::PeerLattice::kFaceCentredCubic;
+      const bool bonded = scene == "fcc-bonded";
       const long steps = argc > 2 ? parse_steps(argv[2]) : 2000;
-      demfem::dem::PeerScene peer = demfem::dem::make_peer_scene(demfem::dem::peer_scene_spec(lattice));
+      demfem::dem::PeerScene peer = demfem::dem::make_peer_scene(demfem::dem::peer_scene_spec(lattice, bonded));
       report(scene, *peer.system, steps, [&](long n) {
         for (long s = 0; s < n; ++s) peer.system->step();
       });
       std::printf("top_platen_force_N=%.7f neighbour_rebuilds=%lld\n", demfem::dem::top_platen_force(peer),
                   static_cast<long long>(peer.system->neighbour_rebuilds()));
+      if (bonded) {
+        const demfem::dem::InteractionCounts counts = peer.system->counts();
+        std::printf("bonds_intact=%zu bonds_broken=%zu contacts=%zu\n", counts.bonds_intact, counts.bonds_broken,
+                    counts.contacts);
+      }
+      // The peers' fixed step (dem-peer-scene.md) when the engine would refuse it: say so, the run used its own.
+      constexpr double kPeerTimeStep = 5e-6;
+      if (lattice == demfem::dem::PeerLattice::kFaceCentredCubic && peer.system->stable_time_step() < kPeerTimeStep)
+        std::printf("note: the peers' dt %.6g s exceeds the stable limit %.6g s; ran at the engine's own dt %.6g s\n",
+                    kPeerTimeStep, peer.system->stable_time_step(), peer.system->time_step());
       return demfem::kExitOk;
     }
     if (scene == "bonded" && argc > 2) {
@@ -70,7 +83,7 @@ int main(int argc, char** argv) {
                   run.system().counts().bonds_broken);
       return demfem::kExitOk;
     }
-    std::fprintf(stderr, "usage: dem_bench sc|fcc [steps] | dem_bench bonded SPHERES.csv [steps]\n");
+    std::fprintf(stderr, "usage: dem_bench sc|fcc|fcc-bonded [steps] | dem_bench bonded SPHERES.csv [steps]\n");
     return demfem::kExitBadInput;
   });
 }

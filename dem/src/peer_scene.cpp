@@ -6,9 +6,10 @@
 
 namespace demfem::dem {
 
-PeerSceneSpec peer_scene_spec(PeerLattice lattice) {
+PeerSceneSpec peer_scene_spec(PeerLattice lattice, bool bonded) {
   PeerSceneSpec spec;
   spec.lattice = lattice;
+  spec.bonded = bonded;
   if (lattice == PeerLattice::kFaceCentredCubic) {
     spec.cells_x = 22, spec.cells_y = 22, spec.cells_z = 21;
     // The peers' 5e-6 s exceeds the damped rotational limit of FCC (12 tangential dashpots on
@@ -16,6 +17,10 @@ PeerSceneSpec peer_scene_spec(PeerLattice lattice) {
     // refuses that step, so FCC runs at its own stable step; it is a throughput scene, not a force check.
     spec.time_step = 0.0;
   }
+  // Bonded, every neighbour holds a bond plus its linear group (twice the contact's stiffness) and the bond's
+  // bending and twist springs: the limit falls to about 2.5e-6 s (FCC) and 4.5e-6 s (SC), below the peers'
+  // 5e-6 s, so the bonded scene runs at the engine's own step whatever the lattice.
+  if (bonded) spec.time_step = 0.0;
   return spec;
 }
 
@@ -45,6 +50,10 @@ PeerScene make_peer_scene(const PeerSceneSpec& spec) {
   params.density = 2700;
   params.time_step = spec.time_step;
   params.skin = spec.skin;
+  // Bonded: params.bond and params.bonded_linear keep their Table 1 defaults. Table 1's bond gap (0.1) is in
+  // voxels, i.e. 0.1 x the smallest radius of a sphere model; here the same 0.1 R bonds every lattice
+  // neighbour (gap -0.002 R) and no second neighbour (gap 0.83 R in either lattice).
+  if (spec.bonded) params.bond_gap = 0.1 * spec.radius;
   Periodicity periodic;
   periodic.periodic[0] = periodic.periodic[1] = true;
   periodic.length[0] = spec.cells_x * a;
@@ -61,6 +70,7 @@ PeerScene make_peer_scene(const PeerSceneSpec& spec) {
       scene.top_platen.push_back(k);
     }
   }
+  if (spec.bonded) scene.system->bond_initial_contacts();
   scene.system->initialize();
   return scene;
 }

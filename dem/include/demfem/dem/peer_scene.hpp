@@ -1,7 +1,8 @@
 #pragma once
 // The DEM peer scene of ../shared/research/dem-peer-scene.md: an SC or FCC lattice of equal spheres,
 // periodic in x and y, squeezed between a fixed bottom layer and a top layer moving down, with the
-// unbonded linear spring-dashpot + Coulomb contact. Used by the cross-check test and by bench/.
+// unbonded linear spring-dashpot + Coulomb contact, or (bonded) with a parallel bond on every initial
+// lattice contact. Used by the cross-check test and by bench/ (dem_peer.sh, dem_bonded.sh).
 #include <cstddef>
 #include <memory>
 #include <vector>
@@ -20,10 +21,14 @@ struct PeerSceneSpec {
   double platen_speed = 0.05;
   double time_step = 5e-6;  ///< 0: the engine's automatic step
   double skin = 2e-4;
+  /// Parallel bonds (Table 1 defaults) on every initial lattice contact, the scene Yade's CohFrict runs in
+  /// bench/dem/yade_bonded_fcc.py; false: the peers' unbonded contact law.
+  bool bonded = false;
 };
 
-/// The benchmark's published sizes: SC 34 x 34 x 35 spheres, FCC 22 x 22 x 21 unit cells.
-PeerSceneSpec peer_scene_spec(PeerLattice lattice);
+/// The benchmark's published sizes: SC 34 x 34 x 35 spheres, FCC 22 x 22 x 21 unit cells; `bonded` as in
+/// PeerSceneSpec (then the time step is the engine's own, see peer_scene.cpp).
+PeerSceneSpec peer_scene_spec(PeerLattice lattice, bool bonded = false);
 
 struct PeerScene {
   std::unique_ptr<DemSystem> system;
