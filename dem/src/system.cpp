@@ -67,11 +67,6 @@ struct Unpacked {
   }
   Vec3 operator[](int t) const { return {v[0][t], v[1][t], v[2][t]}; }
 };
-struct UnpackedLane {
-  alignas(stdx::memory_alignment_v<Lane>) double v[kLanes];
-  explicit UnpackedLane(const Lane& u) { u.copy_to(v, stdx::vector_aligned); }
-  double operator[](int t) const { return v[t]; }
-};
 
 /// Per-lane element offsets for a gather.
 struct LaneOffsets {
@@ -82,11 +77,10 @@ struct LaneOffsets {
 inline Lane gather(const double* base, const LaneOffsets& offsets) {
   return pack([&](int t) { return base[offsets.v[t]]; });
 }
-/// Rows rows3[t] / 3 of a Vec3 array, given as element offsets 3 k.
-LaneVec gather(const std::vector<Vec3>& column, const LaneOffsets& rows3) {
-  static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 arrays are read as arrays of doubles");
-  const double* x = reinterpret_cast<const double*>(column.data());
-  return {gather(x, rows3), gather(x + 1, rows3), gather(x + 2, rows3)};
+/// Lane t = column[rows[t]].
+LaneVec gather(const std::vector<Vec3>& column, const LaneOffsets& rows) {
+  return {pack([&](int t) { return column[rows.v[t]].x; }), pack([&](int t) { return column[rows.v[t]].y; }),
+          pack([&](int t) { return column[rows.v[t]].z; })};
 }
 
 /// The interactions of one pack: lanes begin .. end - 1 hold interactions first + t, the interactions
@@ -168,7 +162,6 @@ void deliver_pack(Particles& p, std::vector<PieceLoad>& loads, std::size_t load_
 /// Packed geometry of sphere pairs with their branch vectors, from the spheres' packed state.
 struct PackedPair {
   LaneOffsets first, second;  ///< the spheres i and j of each lane
-  LaneOffsets first3, second3;  ///< 3 i and 3 j: their rows in the Vec3 arrays
   LaneVec branch;
   Lane distance2, distance, gap;
   Lane radius_first, radius_second;
@@ -179,12 +172,11 @@ struct PackedPair {
     for (int t = 0; t < kLanes; ++t) {
       const PairKey& key = key_of(index[t]);
       first.v[t] = key.i, second.v[t] = key.j;
-      first3.v[t] = 3 * key.i, second3.v[t] = 3 * key.j;
       shifted |= key.shift_x != 0 || key.shift_y != 0;
     }
     // The branch vector as DemSystem::branch computes it: x_j - x_i, then the periodic image shift (most packs
     // have none).
-    branch = gather(p.position, second3) - gather(p.position, first3);
+    branch = gather(p.position, second) - gather(p.position, first);
     if (shifted) {
       branch.x += pack([&](int t) { return key_of(index[t]).shift_x * periodicity.length[0]; });
       branch.y += pack([&](int t) { return key_of(index[t]).shift_y * periodicity.length[1]; });
@@ -209,8 +201,8 @@ struct PackedPair {
     const LaneVec normal = branch * (1.0 / distance);
     g.arm_first = radius_first + 0.5 * gap;
     g.arm_second = radius_second + 0.5 * gap;
-    const LaneVec vi = gather(p.velocity, first3), vj = gather(p.velocity, second3);
-    const LaneVec wi = gather(p.angular_velocity, first3), wj = gather(p.angular_velocity, second3);
+    const LaneVec vi = gather(p.velocity, first), vj = gather(p.velocity, second);
+    const LaneVec wi = gather(p.angular_velocity, first), wj = gather(p.angular_velocity, second);
     const LaneVec velocity = vj - vi - cross(g.arm_second * wj + g.arm_first * wi, normal);
     g.motion =
         ContactMotionT<Lane>::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt);
@@ -630,8 +622,8 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
   const PairGeometry<Lane> g = pair.geometry(p, index.load(values, bonds.normal), increment_dt);
 
   // Springs and section from L, the radii and the masses, exactly as bond_record derives them.
-  const Lane length = index.load(values, bonds.stiffness_length);
-  const BondSectionT<Lane> section = make_bond_section(params_.bond, pair.min_radius(), length);
+  const Lane length = index.load(values, bonds.stiffness_length), min_radius = pair.min_radius();
+  const BondSectionT<Lane> section = make_bond_section(params_.bond, min_radius, length);
   BondHistoryT<Lane> history;
   history.normal_force = index.load(values, bonds.normal_force);
   history.shear_force = index.load(values, bonds.shear_force);
@@ -645,7 +637,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
   const LaneMask holds = intact && !failure.tension && !failure.shear;
 
   const LinearSpringsT<Lane> springs =
-      make_linear_springs(params_.bonded_linear, pair.min_radius(), length, pair.contact_mass(p));
+      make_linear_springs(params_.bonded_linear, min_radius, length, pair.contact_mass(p));
   LinearHistoryT<Lane> linear_history{index.load(values, bonds.linear_shear_force)};
   const Lane overlap = index.load(values, bonds.reference_gap) - g.motion.gap;
   const LaneMask touching = overlap >= 0.0;
@@ -692,7 +684,6 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
   const Lane overlap = contact_gap - pair.gap;
   // Most list entries are near misses: their geometry is never needed.
   const LaneMask engaged = pair.distance2 <= reach * reach && overlap >= 0.0;
-  const UnpackedLane gap(pair.gap);
   bool any = false;
   for (int t = index.begin; t < index.end; ++t) {
     const std::int32_t c = index[t];
@@ -705,7 +696,7 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
     if (!contacts.active[c]) {  // a new linear contact below the reference gap (dem-model.md §1.1)
       const double ri = pair.radius_first[t], rj = pair.radius_second[t];
       contacts.active[c] = 1;  // its history is zero, so the turn from the unset normal carries nothing
-      values(c, contacts.stiffness_length) = stiffness_length(ri, rj, ri + rj + gap[t]);
+      values(c, contacts.stiffness_length) = stiffness_length(ri, rj, ri + rj + pair.gap[t]);
     }
   }
   if (!any) return;

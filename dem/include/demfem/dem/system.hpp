@@ -2,6 +2,7 @@
 // The DEM engine: spheres (structure of arrays), plane walls, optional periodic x/y, parallel bonds on
 // the initial contacts, linear contacts found by a cell-list neighbour search with a skin, and a
 // velocity-Verlet integrator whose results do not depend on the thread count (DESIGN.md §4, §8).
+#include <algorithm>
 #include <cstdint>
 #include <iosfwd>
 #include <string>
@@ -91,15 +92,18 @@ class BlockTable {
   static constexpr int kRows = 8;  ///< the widest pack of doubles (AVX-512); narrower packs divide it
 
   std::size_t size() const { return rows_; }
+  /// New rows are zero.
   void resize(std::size_t rows) {
+    const std::size_t kept = std::min(rows, blocks_.size() * kRows);
+    for (std::size_t row = rows_; row < kept; ++row) clear_row(row);
     blocks_.resize((rows + kRows - 1) / kRows);
     rows_ = rows;
   }
-  double& operator()(std::size_t row, Column c) { return blocks_[row / kRows].value[c.offset][row % kRows]; }
-  double operator()(std::size_t row, Column c) const { return blocks_[row / kRows].value[c.offset][row % kRows]; }
   /// Field c of rows row, row + 1, ... up to the end of row's block, contiguous.
   const double* lanes(std::size_t row, Column c) const { return &blocks_[row / kRows].value[c.offset][row % kRows]; }
   double* lanes(std::size_t row, Column c) { return &blocks_[row / kRows].value[c.offset][row % kRows]; }
+  double& operator()(std::size_t row, Column c) { return *lanes(row, c); }
+  double operator()(std::size_t row, Column c) const { return *lanes(row, c); }
   /// Asks the cache for row's block (a single stream still outruns the hardware prefetcher).
   void prefetch(std::size_t row) const {
     if (row >= rows_) return;
@@ -182,10 +186,7 @@ struct ContactColumns {
     active.back() = from.active[c];
     values.copy_row(size() - 1, from.values, c);
   }
-  void append(const PairKey& key) {
-    pair.push_back(key), active.push_back(0), values.resize(pair.size());
-    values.clear_row(size() - 1);
-  }
+  void append(const PairKey& key) { pair.push_back(key), active.push_back(0), values.resize(pair.size()); }
   /// Stores the record's state (its springs are derived, not stored).
   void set(std::size_t c, const Contact& contact);
 };
