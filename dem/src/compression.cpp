@@ -75,11 +75,13 @@ std::optional<ContactEvent> read_event(std::istream& in) {
   return present ? std::optional<ContactEvent>(event) : std::nullopt;
 }
 
-nlohmann::json event_json(const std::optional<ContactEvent>& event) {
+/// The event with its spheres named by their input rows, the smaller first.
+nlohmann::json event_json(const std::optional<ContactEvent>& event, const std::vector<std::int32_t>& sphere_rows) {
   if (!event) return nullptr;
   return {{"step", event->step},
           {"strain", event->strain},
-          {"spheres", {event->pair.i, event->pair.j}},
+          {"spheres", {std::min(sphere_rows[event->pair.i], sphere_rows[event->pair.j]),
+                       std::max(sphere_rows[event->pair.i], sphere_rows[event->pair.j])}},
           {"location", {event->location.x, event->location.y, event->location.z}},
           {"centre_distance", event->centre_distance},
           {"pore_closing", event->pore_closing}};
@@ -157,6 +159,8 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
   require_positive("target strain", request_.target_strain);
   if (request_.target_strain >= 1.0) throw InputError("target strain must be below 1");
   if (request_.spheres.empty()) throw InputError("the sphere model holds no spheres");
+  sphere_rows_ = spatial_order(request.spheres);
+  for (std::size_t k = 0; k < sphere_rows_.size(); ++k) request_.spheres[k] = request.spheres[sphere_rows_[k]];
   for (double s : request_.record_strains) {
     require_non_negative("record strain", s);
     if (s > request_.target_strain)
@@ -396,7 +400,9 @@ void CompressionRun::write_frame(double strain_label) {
   const DemSystem& s = *system_;
   const Particles& p = s.particles();
   vtk::PolyData data;
-  vtk::Array radius{"radius", 1, {}}, displacement{"displacement", 3, {}}, velocity{"velocity", 3, {}};
+  // Points in the engine's order; sphere_row names each sphere's row in the input sphere model.
+  vtk::Array radius{"radius", 1, {}}, displacement{"displacement", 3, {}}, velocity{"velocity", 3, {}},
+      row{"sphere_row", 1, {}};
   for (std::size_t k = 0; k < p.size(); ++k) {
     const Vec3 u = p.position[k] - p.initial_position[k];
     for (int a = 0; a < 3; ++a) {
@@ -405,9 +411,11 @@ void CompressionRun::write_frame(double strain_label) {
       velocity.values.push_back(p.velocity[k][a]);
     }
     radius.values.push_back(p.radius[k]);
+    row.values.push_back(sphere_rows_[k]);
   }
-  data.point_data = {radius, displacement, velocity};
-  // Bonds as lines (PFC pb_state code and the force on piece 2); bonds across a periodic boundary are not drawn.
+  data.point_data = {radius, displacement, velocity, row};
+  // Bonds as lines (PFC pb_state code and the parallel bond's force |F̄_n n + F̄_s|, zero once broken); bonds
+  // across a periodic boundary are not drawn.
   vtk::Array state{"bond_state", 1, {}}, force{"bond_force", 1, {}}, normal{"bond_normal_force", 1, {}},
       tensile{"bond_tensile_stress", 1, {}}, shear{"bond_shear_stress", 1, {}};
   const BondStrength strength(request_.params.engine.bond);
@@ -416,7 +424,7 @@ void CompressionRun::write_frame(double strain_label) {
     if (bond.pair.shift_x != 0 || bond.pair.shift_y != 0) continue;
     data.lines.emplace_back(bond.pair.i, bond.pair.j);
     state.values.push_back(static_cast<double>(bond.state));
-    force.values.push_back(norm(s.bond_load(b).force));
+    force.values.push_back(norm(bond.history.normal_force * bond.normal + bond.history.shear_force));
     normal.values.push_back(bond.history.normal_force);
     const BondStress stress = parallel_bond_stress(strength, bond.section, bond.history);
     tensile.values.push_back(stress.tensile);
@@ -532,10 +540,10 @@ nlohmann::json CompressionRun::summary() const {
   // Contact onset, checked at every row of stress_strain.csv: the first contact between spheres without an
   // initial bond, and the first that closes a pore (classify_new_contacts).
   j["first_contact_strain"] = first_contact_ ? nlohmann::json(first_contact_->strain) : nlohmann::json(nullptr);
-  j["first_contact"] = event_json(first_contact_);
+  j["first_contact"] = event_json(first_contact_, sphere_rows_);
   j["pore_closing_contact_strain"] =
       first_pore_closing_ ? nlohmann::json(first_pore_closing_->strain) : nlohmann::json(nullptr);
-  j["pore_closing_contact"] = event_json(first_pore_closing_);
+  j["pore_closing_contact"] = event_json(first_pore_closing_, sphere_rows_);
   j["contacts_formed"] = contacts_seen_.size();
   j["pore_closing_contacts"] = pore_closing_contacts_;
   j["breaks"] = s.breaks().size();
@@ -574,7 +582,8 @@ void CompressionRun::write_outputs() const {
     out << "step,time,bond,sphere_i,sphere_j,mode,x,y,z\n";
     for (const BondBreak& b : system_->breaks()) {
       const Bond& bond = system_->bonds()[b.bond];
-      out << fmt::format("{},{},{},{},{},{},{},{},{}\n", b.step, b.time, b.bond, bond.pair.i, bond.pair.j,
+      out << fmt::format("{},{},{},{},{},{},{},{},{}\n", b.step, b.time, b.bond, sphere_rows_[bond.pair.i],
+                         sphere_rows_[bond.pair.j],
                          b.mode == BondState::kBrokenTension ? "tension" : "shear", b.location.x, b.location.y,
                          b.location.z);
     }

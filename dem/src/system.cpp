@@ -15,6 +15,7 @@
 #include <limits>
 #include <omp.h>
 #include <ostream>
+#include <tuple>
 
 #include "binary_io.hpp"
 #include "demfem/common/error.hpp"
@@ -144,21 +145,6 @@ void for_each_pack(std::int32_t lo, std::int32_t hi, Pack pack) {
   for (std::int32_t first = lo - lo % kLanes; first < hi; first += kLanes) pack(first);
 }
 
-/// Adds piece 1's share of every delivered lane (index.begin <= t < index.end) to its sphere first[t], in lane
-/// order, and leaves piece 2's in loads[load_offset + interaction].
-void deliver_pack(Particles& p, std::vector<PieceLoad>& loads, std::size_t load_offset, const PackIndex& index,
-                  const LaneOffsets& first, const LaneMask& delivered, const LaneVec& first_force,
-                  const LaneVec& first_torque, const LaneVec& second_force, const LaneVec& second_torque) {
-  const Unpacked own_force(first_force), own_torque(first_torque), force(second_force), torque(second_torque);
-  for (int t = index.begin; t < index.end; ++t) {
-    if (!delivered[t]) continue;
-    const std::int32_t k = first.v[t];
-    p.force[k] += own_force[t];
-    p.torque[k] += own_torque[t];
-    loads[load_offset + index[t]] = {force[t], torque[t]};
-  }
-}
-
 /// Packed geometry of sphere pairs with their branch vectors, from the spheres' packed state.
 struct PackedPair {
   LaneOffsets first, second;  ///< the spheres i and j of each lane
@@ -210,6 +196,38 @@ struct PackedPair {
   }
 };
 
+// Fixed chunks of consecutive spheres, the same for every thread count: an interaction adds its shares
+// straight into both spheres when piece 2 lies in piece 1's chunk or the next one (almost always, the sphere
+// models and lattices being numbered locally), and leaves piece 2's share as a deferred load otherwise. The
+// force pass runs the even chunks, then the odd ones, so no two threads ever add into the same sphere.
+constexpr int kChunkShift = 12;  // 4096 spheres
+inline std::int32_t chunk_of(std::int32_t sphere) { return sphere >> kChunkShift; }
+/// Whether piece 2 (sphere `second`) takes its share straight from the interaction owned by sphere `first`.
+inline bool delivered_directly(std::int32_t first, std::int32_t second) {
+  return chunk_of(second) - chunk_of(first) <= 1;
+}
+
+/// Adds both pieces' shares of every delivered lane (index.begin <= t < index.end) to the spheres, in lane
+/// order, except that piece 2's share of a pair not delivered directly is left in
+/// deferred[load_offset + interaction].
+void deliver_pack(Particles& p, std::vector<PieceLoad>& deferred, std::size_t load_offset, const PackIndex& index,
+                  const PackedPair& pair, const LaneMask& delivered, const LaneVec& first_force,
+                  const LaneVec& first_torque, const LaneVec& second_force, const LaneVec& second_torque) {
+  const Unpacked own_force(first_force), own_torque(first_torque), force(second_force), torque(second_torque);
+  for (int t = index.begin; t < index.end; ++t) {
+    if (!delivered[t]) continue;
+    const std::int32_t i = pair.first.v[t], j = pair.second.v[t];
+    p.force[i] += own_force[t];
+    p.torque[i] += own_torque[t];
+    if (delivered_directly(i, j)) {
+      p.force[j] += force[t];
+      p.torque[j] += torque[t];
+    } else {
+      deferred[load_offset + index[t]] = {force[t], torque[t]};
+    }
+  }
+}
+
 /// How many piece-2 loads ahead the gather of pass 2 prefetches.
 constexpr std::int32_t kGatherLookahead = 8;
 
@@ -238,6 +256,29 @@ using binary::write_value;
 using binary::write_vector;
 
 }  // namespace
+
+std::vector<std::int32_t> spatial_order(const std::vector<Sphere>& spheres) {
+  std::vector<std::int32_t> order(spheres.size());
+  for (std::size_t k = 0; k < spheres.size(); ++k) order[k] = static_cast<std::int32_t>(k);
+  const auto valid = [](const Sphere& s) {
+    return std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.z) && std::isfinite(s.r) && s.r > 0;
+  };
+  if (spheres.empty() || !std::all_of(spheres.begin(), spheres.end(), valid)) return order;
+  Vec3 lower{spheres[0].x, spheres[0].y, spheres[0].z};
+  double largest = 0;
+  for (const Sphere& s : spheres) {
+    lower = {std::min(lower.x, s.x), std::min(lower.y, s.y), std::min(lower.z, s.z)};
+    largest = std::max(largest, s.r);
+  }
+  const double cell = 2.0 * largest;
+  const auto key = [&](std::int32_t k) {
+    const Sphere& s = spheres[k];
+    const auto c = [&](double x, double low) { return static_cast<std::int64_t>(std::floor((x - low) / cell)); };
+    return std::tuple{c(s.z, lower.z), c(s.y, lower.y), c(s.x, lower.x), k};
+  };
+  std::sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) { return key(a) < key(b); });
+  return order;
+}
 
 DemSystem::DemSystem(const EngineParams& params, const std::vector<Sphere>& spheres, const Periodicity& periodicity)
     : params_(params), periodicity_(periodicity) {
@@ -583,33 +624,39 @@ void DemSystem::rebuild_neighbours() {
   ++rebuilds_;
 }
 
-// Ranges of each sphere's own interactions (it is piece 1), and the list of loads each sphere receives as
-// piece 2 in increasing index: every force sum then runs in an order that does not depend on the thread
-// count (DESIGN.md §4 determinism).
+// Ranges of each sphere's own interactions (it is piece 1), and the list of deferred loads each sphere
+// receives as piece 2 in increasing index: every force sum then runs in an order that does not depend on the
+// thread count (DESIGN.md §4 determinism; compute_forces).
 void DemSystem::build_interaction_index() {
   const std::size_t n = particles_.size();
   const std::size_t nb = bonds_.size(), nc = contacts_.size();
   if (nb + nc > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
     throw RunError("too many interactions for 32-bit indices");
+  // offsets[k] .. offsets[k + 1]: the entries e < count with owner(e) == k (owner -1: none).
   const auto ranges = [n](std::vector<std::int32_t>& offsets, std::size_t count, auto owner) {
     offsets.assign(n + 1, 0);
-    for (std::size_t e = 0; e < count; ++e) ++offsets[owner(e) + 1];
+    for (std::size_t e = 0; e < count; ++e)
+      if (const std::int32_t k = owner(e); k >= 0) ++offsets[k + 1];
     for (std::size_t k = 0; k < n; ++k) offsets[k + 1] += offsets[k];
   };
   ranges(bond_offsets_, nb, [&](std::size_t e) { return bonds_.pair[e].i; });
   ranges(contact_offsets_, nc, [&](std::size_t e) { return contacts_.pair[e].i; });
   ranges(wall_offsets_, wall_contacts_.size(), [&](std::size_t e) { return wall_contacts_[e].particle; });
-  const auto second_of = [&](std::size_t e) { return e < nb ? bonds_.pair[e].j : contacts_.pair[e - nb].j; };
-  ranges(second_offsets_, nb + nc, second_of);
-  second_entries_.resize(nb + nc);
-  fill_.assign(second_offsets_.begin(), second_offsets_.end() - 1);
-  for (std::size_t e = 0; e < nb + nc; ++e) second_entries_[fill_[second_of(e)]++] = static_cast<std::int32_t>(e);
-  second_loads_.assign(nb + nc, PieceLoad{});
+  // Interaction e (bonds, then contacts) defers its piece-2 share to sphere j, or delivers it directly (-1).
+  const auto deferred_to = [&](std::size_t e) {
+    const PairKey& key = e < nb ? bonds_.pair[e] : contacts_.pair[e - nb];
+    return delivered_directly(key.i, key.j) ? -1 : key.j;
+  };
+  ranges(deferred_offsets_, nb + nc, deferred_to);
+  deferred_entries_.resize(static_cast<std::size_t>(deferred_offsets_[n]));
+  fill_.assign(deferred_offsets_.begin(), deferred_offsets_.end() - 1);
+  for (std::size_t e = 0; e < nb + nc; ++e)
+    if (const std::int32_t k = deferred_to(e); k >= 0) deferred_entries_[fill_[k]++] = static_cast<std::int32_t>(e);
+  deferred_loads_.assign(nb + nc, PieceLoad{});
   wall_contact_forces_.assign(wall_contacts_.size(), Vec3{});
 }
 
-// One pack of bonds (parallel bond plus its linear group, dem-model.md §1.4-§1.5). Piece 1's share is
-// added to its sphere in bond order, piece 2's is left in second_loads_.
+// One pack of bonds (parallel bond plus its linear group, dem-model.md §1.4-§1.5), delivered in bond order.
 __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
                                                    double increment_dt, const BondStrength& strength) {
   const PackIndex index(first, lo, hi);
@@ -662,7 +709,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
 #pragma omp critical(dem_bond_breaks)
         broken_this_step_.push_back(index[t]);
       }
-  deliver_pack(p, second_loads_, 0, index, pair.first, index.active, -force, -(g.arm_first * lever + moment), force,
+  deliver_pack(p, deferred_loads_, 0, index, pair, index.active, -force, -(g.arm_first * lever + moment), force,
                moment - g.arm_second * lever);
 }
 
@@ -689,7 +736,7 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
     const std::int32_t c = index[t];
     if (!engaged[t]) {
       if (contacts.active[c]) contacts.active[c] = 0, values.clear_row(c);
-      second_loads_[nb + c] = PieceLoad{};
+      if (!delivered_directly(pair.first.v[t], pair.second.v[t])) deferred_loads_[nb + c] = PieceLoad{};
       continue;
     }
     any = true;
@@ -711,7 +758,7 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
   const LaneVec lever = g.lever(force);
   index.store(g.motion.normal, values, contacts.normal, engaged);
   index.store(history.shear_force, values, contacts.shear_force, engaged);
-  deliver_pack(p, second_loads_, nb, index, pair.first, engaged, -force, -(g.arm_first * lever), force,
+  deliver_pack(p, deferred_loads_, nb, index, pair, engaged, -force, -(g.arm_first * lever), force,
                -(g.arm_second * lever));
 }
 
@@ -723,14 +770,9 @@ void DemSystem::compute_forces(double increment_dt) {
   broken_this_step_.clear();
   ++revision_;
 
-#pragma omp parallel if (n_i >= kParallelThreshold)
-  {
-    // Pass 1: each thread takes a block of spheres and computes the interactions they own as piece 1, in
-    // packs across sphere boundaries, adding piece 1's share to its sphere in interaction order (bonds,
-    // then contacts, then walls) and leaving piece 2's share in second_loads_.
-    const std::int64_t threads = omp_get_num_threads(), thread = omp_get_thread_num();
-    const std::int64_t begin = n_i * thread / threads, end = n_i * (thread + 1) / threads;
-    for (std::int64_t k = begin; k < end; ++k) p.force[k] = p.torque[k] = {};
+  // The interactions owned (as piece 1) by spheres begin .. end - 1: bonds, then contacts, then walls, each in
+  // index order and in packs across sphere boundaries, adding both pieces' shares as deliver_pack does.
+  const auto owned_interactions = [&](std::int64_t begin, std::int64_t end) {
     const std::int32_t bonds_lo = bond_offsets_[begin], bonds_hi = bond_offsets_[end];
     for_each_pack(bonds_lo, bonds_hi, [&](std::int32_t first) {
       bond_pack(first, bonds_lo, bonds_hi, increment_dt, strength);
@@ -758,16 +800,31 @@ void DemSystem::compute_forces(double increment_dt) {
       }
       wall_contact_forces_[w] = f;
     }
-#pragma omp barrier
-    // Pass 2: each sphere adds what it receives as piece 2, in increasing interaction index.
-    const std::int32_t last_entry = std::max<std::int32_t>(0, second_offsets_[n_i] - 1);
+  };
+  const std::int64_t chunks = (n_i + (std::int64_t{1} << kChunkShift) - 1) >> kChunkShift;
+
+#pragma omp parallel if (n_i >= kParallelThreshold)
+  {
+#pragma omp for schedule(static)
+    for (std::int64_t k = 0; k < n_i; ++k) p.force[k] = p.torque[k] = {};
+    // Pass 1, the even chunks and then the odd ones: a chunk adds into its own spheres and the next chunk's,
+    // so the chunks of one wave never share a sphere. Each sphere's sum therefore runs in a fixed order, the
+    // same for every thread count: the interactions of the earlier of its own chunk and the chunk before it
+    // (bonds, contacts, walls, each in index order), then those of the other, then its deferred loads.
+    for (std::int64_t wave = 0; wave < 2; ++wave) {
+#pragma omp for schedule(dynamic, 1)
+      for (std::int64_t c = wave; c < chunks; c += 2)
+        owned_interactions(c << kChunkShift, std::min(n_i, (c + 1) << kChunkShift));
+    }
+    // Pass 2: each sphere adds its deferred loads, in increasing interaction index.
+    const std::int32_t last_entry = std::max<std::int32_t>(0, deferred_offsets_[n_i] - 1);
 #pragma omp for schedule(static)
     for (std::int64_t k = 0; k < n_i; ++k) {
       Vec3 f = p.force[k], t = p.torque[k];
-      for (std::int32_t e = second_offsets_[k]; e < second_offsets_[k + 1]; ++e) {
+      for (std::int32_t e = deferred_offsets_[k]; e < deferred_offsets_[k + 1]; ++e) {
         // The loads lie wherever their owners' interactions are: fetch ahead so that the misses overlap.
-        __builtin_prefetch(&second_loads_[second_entries_[std::min(e + kGatherLookahead, last_entry)]]);
-        const PieceLoad& load = second_loads_[second_entries_[e]];
+        __builtin_prefetch(&deferred_loads_[deferred_entries_[std::min(e + kGatherLookahead, last_entry)]]);
+        const PieceLoad& load = deferred_loads_[deferred_entries_[e]];
         f += load.force;
         t += load.torque;
       }

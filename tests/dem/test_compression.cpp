@@ -268,8 +268,8 @@ TEST(DemCompression, ContactAcrossAPoreIsPoreClosing) {
   ASSERT_TRUE(run.run());
   ASSERT_TRUE(run.first_pore_closing_contact().has_value());
   const ContactEvent& event = *run.first_pore_closing_contact();
-  EXPECT_EQ(event.pair.i, 14);
-  EXPECT_EQ(event.pair.j, 17);
+  const std::vector<std::int32_t>& rows = run.sphere_rows();  // the engine numbers the spheres spatially
+  EXPECT_EQ(std::minmax(rows[event.pair.i], rows[event.pair.j]), std::minmax(14, 17));
   EXPECT_TRUE(event.pore_closing);
   EXPECT_NEAR(event.location.x, 4.5, 1e-3);
   EXPECT_NEAR(event.location.z, 3.9, 0.05);  // middle of a gap of at most 0.1 above the stub top 3.85

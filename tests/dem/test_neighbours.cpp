@@ -1,6 +1,11 @@
-// The cell-list neighbour search against brute force, with a 1:10 radius ratio and periodic x/y.
+// The cell-list neighbour search against brute force, with a 1:10 radius ratio and periodic x/y; the sphere
+// order the engine prefers, and motion that does not depend on it.
 #include <gtest/gtest.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <set>
@@ -80,6 +85,107 @@ TEST(DemNeighbours, ContactsFormAcrossThePeriodicBoundaryWhileSpheresDrift) {
   }
   EXPECT_TRUE(touched);
   EXPECT_GT(s.particles().velocity[1].x, 0.0);  // the image pushed sphere 1 in +x
+}
+
+/// A simple-cubic block of touching unit spheres (radius 0.5), n x n x n.
+std::vector<Sphere> cubic_lattice(int n) {
+  std::vector<Sphere> spheres;
+  for (int z = 0; z < n; ++z)
+    for (int y = 0; y < n; ++y)
+      for (int x = 0; x < n; ++x) spheres.push_back({x + 0.5, y + 0.5, z + 0.5, 0.5});
+  return spheres;
+}
+
+/// The lattice in a scrambled order (a fixed-seed Fisher-Yates shuffle): rows[k] is the lattice row of sphere k.
+std::vector<std::int32_t> scrambled_rows(std::size_t n) {
+  std::vector<std::int32_t> rows(n);
+  for (std::size_t k = 0; k < n; ++k) rows[k] = static_cast<std::int32_t>(k);
+  std::uint64_t state = 7;
+  for (std::size_t k = n - 1; k > 0; --k) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    std::swap(rows[k], rows[(state >> 33) % (k + 1)]);
+  }
+  return rows;
+}
+
+TEST(DemSphereOrder, SpatialOrderKeepsTouchingSpheresCloseInIndex) {
+  const std::vector<Sphere> lattice = cubic_lattice(12);
+  const std::vector<std::int32_t> rows = scrambled_rows(lattice.size());
+  std::vector<Sphere> scrambled;
+  for (const std::int32_t r : rows) scrambled.push_back(lattice[r]);
+  const std::vector<std::int32_t> order = spatial_order(scrambled);
+  std::vector<std::int32_t> sorted = order;
+  std::sort(sorted.begin(), sorted.end());
+  for (std::size_t k = 0; k < sorted.size(); ++k) ASSERT_EQ(sorted[k], static_cast<std::int32_t>(k));  // a permutation
+  // Cells of one diameter: spheres in the same z layer and y row lie in x order, so a touching pair is at most
+  // one z layer of 144 apart.
+  std::vector<std::int32_t> position_of(lattice.size());
+  for (std::size_t k = 0; k < order.size(); ++k) position_of[rows[order[k]]] = static_cast<std::int32_t>(k);
+  for (int z = 0; z < 12; ++z)
+    for (int y = 0; y < 12; ++y)
+      for (int x = 0; x < 12; ++x) {
+        const int row = x + 12 * (y + 12 * z);
+        if (x + 1 < 12) {
+          EXPECT_EQ(position_of[row + 1] - position_of[row], 1);
+        }
+        if (z + 1 < 12) {
+          EXPECT_EQ(position_of[row + 144] - position_of[row], 144);
+        }
+      }
+  scrambled[5].r = -1.0;  // invalid: the identity, so that DemSystem names the input row
+  const std::vector<std::int32_t> identity = spatial_order(scrambled);
+  for (std::size_t k = 0; k < identity.size(); ++k) ASSERT_EQ(identity[k], static_cast<std::int32_t>(k));
+}
+
+/// Positions (by lattice row) after 120 steps of the bonded lattice given in the order `rows`, set vibrating by a
+/// velocity field of position.
+std::vector<Vec3> vibrate(const std::vector<Sphere>& lattice, const std::vector<std::int32_t>& rows) {
+  std::vector<Sphere> spheres;
+  for (const std::int32_t r : rows) spheres.push_back(lattice[r]);
+  DemSystem system(EngineParams{}, spheres);
+  system.bond_initial_contacts();
+  for (std::size_t k = 0; k < spheres.size(); ++k) {
+    const Sphere& s = spheres[k];
+    system.particles().velocity[k] = {0.05 * std::sin(s.y), 0.05 * std::cos(s.z), 0.05 * std::sin(s.x)};
+    system.particles().angular_velocity[k] = {0.0, 0.1 * std::cos(s.x), 0.0};
+  }
+  system.initialize();
+  for (int k = 0; k < 120; ++k) system.step();
+  std::vector<Vec3> positions(spheres.size());
+  for (std::size_t k = 0; k < spheres.size(); ++k) positions[rows[k]] = system.particles().position[k];
+  return positions;
+}
+
+TEST(DemSphereOrder, MotionDoesNotDependOnTheSphereOrder) {
+  // 21^3 = 9261 spheres: three chunks of 4096, so in the scrambled order most bonds join spheres two chunks apart
+  // and pass their piece-2 loads through the deferred path, which the ordered lattice never uses. The orders
+  // differ only in the order of the force sums, so the motions agree to round-off.
+  const std::vector<Sphere> lattice = cubic_lattice(21);
+  std::vector<std::int32_t> ordered(lattice.size());
+  for (std::size_t k = 0; k < ordered.size(); ++k) ordered[k] = static_cast<std::int32_t>(k);
+  const std::vector<Vec3> reference = vibrate(lattice, ordered);
+  const std::vector<Vec3> scrambled = vibrate(lattice, scrambled_rows(lattice.size()));
+  double largest_motion = 0, largest_difference = 0;
+  for (std::size_t k = 0; k < lattice.size(); ++k) {
+    const Vec3 start{lattice[k].x, lattice[k].y, lattice[k].z};
+    largest_motion = std::max(largest_motion, norm(reference[k] - start));
+    largest_difference = std::max(largest_difference, norm(scrambled[k] - reference[k]));
+  }
+  EXPECT_GT(largest_motion, 1e-4) << largest_motion;
+  EXPECT_LT(largest_difference, 1e-9 * largest_motion) << largest_difference;
+#ifdef _OPENMP
+  // The deferred path and the waves of chunks give the same bits on any thread count.
+  for (int threads : {2, 3}) {
+    omp_set_num_threads(threads);
+    const std::vector<Vec3> parallel = vibrate(lattice, scrambled_rows(lattice.size()));
+    omp_set_num_threads(1);
+    for (std::size_t k = 0; k < lattice.size(); ++k) {
+      ASSERT_EQ(parallel[k].x, scrambled[k].x);
+      ASSERT_EQ(parallel[k].y, scrambled[k].y);
+      ASSERT_EQ(parallel[k].z, scrambled[k].z);
+    }
+  }
+#endif
 }
 
 }  // namespace

@@ -113,7 +113,8 @@ TEST(ParallelBond, BreaksExactlyAtTensileStrength) {
   // A broken bond carries no tension: nothing holds the spheres together any more.
   s.step();
   EXPECT_EQ(norm(s.particles().force[1]), 0.0);
-  EXPECT_EQ(norm(s.bond_load(0).force), 0.0);
+  EXPECT_EQ(s.bonds()[0].history.normal_force, 0.0);
+  EXPECT_EQ(norm(s.bonds()[0].history.shear_force), 0.0);
 }
 
 TEST(ParallelBond, BreaksAtCohesionAndFrictionAngleRaisesShearStrength) {

@@ -43,7 +43,7 @@ struct StressStrainRow {
 struct ContactEvent {
   std::int64_t step = 0;
   double strain = 0;
-  PairKey pair;
+  PairKey pair;   ///< engine sphere numbers (CompressionRun::sphere_rows gives their input rows)
   Vec3 location;  ///< contact point: middle of the gap on the line of centres
   double centre_distance = 0;
   /// The shortest path between the two through the initial bond graph exceeds pore_closing_ratio x
@@ -94,6 +94,9 @@ class CompressionRun {
 
   const DemSystem& system() const { return *system_; }
   DemSystem& system() { return *system_; }
+  /// The row in CompressionRequest::spheres of each engine sphere: the engine numbers the spheres in
+  /// spatial_order, and the outputs name spheres by these rows.
+  const std::vector<std::int32_t>& sphere_rows() const { return sphere_rows_; }
   const std::vector<StressStrainRow>& rows() const { return rows_; }
   const std::vector<PointRecord>& point_records() const { return point_records_; }
   double strain() const;
@@ -118,7 +121,8 @@ class CompressionRun {
   void update_control_displacements(std::vector<Vec3>& out) const;
   void write_frame(double strain);
 
-  CompressionRequest request_;
+  CompressionRequest request_;  // its spheres in spatial_order
+  std::vector<std::int32_t> sphere_rows_;
   std::unique_ptr<DemSystem> system_;
   std::size_t bottom_wall_ = 0, top_wall_ = 1;
   std::vector<std::size_t> carriers_;

@@ -210,8 +210,8 @@ struct BondBreak {
   Vec3 location;
 };
 
-/// Force and torque one interaction exerts on its piece 2 in the last step (piece 1 accumulates its
-/// share directly; piece 2 gathers these in a fixed order afterwards).
+/// Force and torque one interaction exerts on its piece 2 in the last step, kept when piece 2 lies too far
+/// from piece 1 in the sphere order to receive it directly (system.cpp, deliver_pack).
 struct PieceLoad {
   Vec3 force;
   Vec3 torque;
@@ -220,6 +220,13 @@ struct PieceLoad {
 struct InteractionCounts {
   std::size_t bonds_intact = 0, bonds_broken = 0, contacts = 0, wall_contacts = 0;
 };
+
+/// A renumbering of the spheres that keeps touching spheres close in index: order[k] is the input row of the
+/// k-th sphere, sorted by the z, y and x cells of a grid of one largest diameter (input order within a cell).
+/// The force pass adds an interaction's shares straight into both spheres only when they are close in index
+/// (system.cpp, deliver_pack), so a model in another order (the sphere model lists its spheres by radius) runs
+/// slower, not differently. The identity when a sphere is invalid, so that DemSystem names its input row.
+std::vector<std::int32_t> spatial_order(const std::vector<Sphere>& spheres);
 
 class DemSystem {
  public:
@@ -264,8 +271,6 @@ class DemSystem {
   Contact contact_record(std::size_t c) const;
   const std::vector<WallContact>& wall_contacts() const { return wall_contacts_; }
   const std::vector<BondBreak>& breaks() const { return breaks_; }
-  /// Load of bond b on its piece 2 (sphere pair.j) in the last step.
-  const PieceLoad& bond_load(std::size_t bond) const { return second_loads_[bond]; }
 
   /// Force the spheres exert on wall w (sum over its contacts, fixed order).
   Vec3 wall_force(std::size_t w) const { return wall_forces_[w]; }
@@ -312,9 +317,10 @@ class DemSystem {
   // Interactions are stored sorted by their piece 1 (wall contacts by sphere), so the sphere that owns
   // them computes them in order; *_offsets_[k] .. [k+1] is sphere k's range.
   std::vector<std::int32_t> bond_offsets_, contact_offsets_, wall_offsets_;
-  std::vector<PieceLoad> second_loads_;       // bonds, then contacts
-  std::vector<std::int32_t> second_offsets_;  // per sphere into second_entries_
-  std::vector<std::int32_t> second_entries_;  // indices into second_loads_, increasing
+  // Piece-2 shares not delivered directly (deliver_pack), indexed by interaction: bonds, then contacts.
+  std::vector<PieceLoad> deferred_loads_;
+  std::vector<std::int32_t> deferred_offsets_;  // per sphere into deferred_entries_
+  std::vector<std::int32_t> deferred_entries_;  // indices into deferred_loads_, increasing
   std::vector<Vec3> wall_contact_forces_;     // force on the sphere, per wall contact
   std::vector<std::int32_t> fill_;            // scratch of the index build
   struct DofLoad {
