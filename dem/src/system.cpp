@@ -10,6 +10,9 @@
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <experimental/simd>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 #pragma GCC diagnostic pop
 #include <istream>
 #include <limits>
@@ -68,6 +71,46 @@ struct Unpacked {
   }
   Vec3 operator[](int t) const { return {v[0][t], v[1][t], v[2][t]}; }
 };
+
+/// The lanes of a packed vector as rows {x, y, z, 0}, so that a lane's share is added to a LoadSum with one
+/// vector operation. With AVX-512 the rows come from an in-register transpose instead of scalar moves.
+struct LaneRows {
+  alignas(32) double row[kLanes][4];
+  explicit LaneRows(const LaneVec& v) {
+#if defined(__AVX512F__)
+    if constexpr (kLanes == 8) {
+      const __m512d x = static_cast<__m512d>(v.x), y = static_cast<__m512d>(v.y), z = static_cast<__m512d>(v.z);
+      const __m512d zero = _mm512_setzero_pd();
+      // 128-bit blocks: xy_even = (x0 y0 | x2 y2 | x4 y4 | x6 y6), z_even = (z0 0 | z2 0 | z4 0 | z6 0), and odd.
+      const __m512d xy_even = _mm512_unpacklo_pd(x, y), xy_odd = _mm512_unpackhi_pd(x, y);
+      const __m512d z_even = _mm512_unpacklo_pd(z, zero), z_odd = _mm512_unpackhi_pd(z, zero);
+      const auto rows_of = [&](const __m512d& xy, const __m512d& z0, int lane) {
+        // (xy blocks k, k+1 | z blocks k, k+1), then reordered to rows lane and lane + 2.
+        const __m512d low = _mm512_shuffle_f64x2(xy, z0, 0x44), high = _mm512_shuffle_f64x2(xy, z0, 0xEE);
+        const __m512d low_rows = _mm512_shuffle_f64x2(low, low, 0xD8), high_rows = _mm512_shuffle_f64x2(high, high, 0xD8);
+        _mm256_store_pd(row[lane], _mm512_castpd512_pd256(low_rows));
+        _mm256_store_pd(row[lane + 2], _mm512_extractf64x4_pd(low_rows, 1));
+        _mm256_store_pd(row[lane + 4], _mm512_castpd512_pd256(high_rows));
+        _mm256_store_pd(row[lane + 6], _mm512_extractf64x4_pd(high_rows, 1));
+      };
+      rows_of(xy_even, z_even, 0);
+      rows_of(xy_odd, z_odd, 1);
+      return;
+    }
+#endif
+    const Unpacked u(v);
+    for (int t = 0; t < kLanes; ++t) row[t][0] = u.v[0][t], row[t][1] = u.v[1][t], row[t][2] = u.v[2][t], row[t][3] = 0.0;
+  }
+};
+
+/// sum += row and sum -= row, component by component, as one 256-bit operation (both 32-byte aligned).
+using RowVector = double __attribute__((vector_size(32), aligned(32), may_alias));
+inline void add_row(double* sum, const double* row) {
+  *reinterpret_cast<RowVector*>(sum) += *reinterpret_cast<const RowVector*>(row);
+}
+inline void subtract_row(double* sum, const double* row) {
+  *reinterpret_cast<RowVector*>(sum) -= *reinterpret_cast<const RowVector*>(row);
+}
 
 /// Per-lane element offsets for a gather.
 struct LaneOffsets {
@@ -207,23 +250,26 @@ inline bool delivered_directly(std::int32_t first, std::int32_t second) {
   return chunk_of(second) - chunk_of(first) <= 1;
 }
 
-/// Adds both pieces' shares of every delivered lane (index.begin <= t < index.end) to the spheres, in lane
-/// order, except that piece 2's share of a pair not delivered directly is left in
-/// deferred[load_offset + interaction].
-void deliver_pack(Particles& p, std::vector<PieceLoad>& deferred, std::size_t load_offset, const PackIndex& index,
-                  const PackedPair& pair, const LaneMask& delivered, const LaneVec& first_force,
-                  const LaneVec& first_torque, const LaneVec& second_force, const LaneVec& second_torque) {
-  const Unpacked own_force(first_force), own_torque(first_torque), force(second_force), torque(second_torque);
+/// Adds both pieces' shares of every delivered lane (index.begin <= t < index.end) to the spheres' sums, in lane
+/// order: piece 2 gets `force` and `second_torque`, piece 1 -force (subtracted, which is exactly adding the
+/// negation) and `first_torque`. Piece 2's share of a pair not delivered directly is left in
+/// deferred[load_offset + interaction] instead.
+void deliver_pack(LoadSum* sums, std::vector<PieceLoad>& deferred, std::size_t load_offset, const PackIndex& index,
+                  const PackedPair& pair, const LaneMask& delivered, const LaneVec& force, const LaneVec& first_torque,
+                  const LaneVec& second_torque) {
+  const LaneRows force_rows(force), first_torque_rows(first_torque), second_torque_rows(second_torque);
   for (int t = index.begin; t < index.end; ++t) {
     if (!delivered[t]) continue;
     const std::int32_t i = pair.first.v[t], j = pair.second.v[t];
-    p.force[i] += own_force[t];
-    p.torque[i] += own_torque[t];
+    const double* f = force_rows.row[t];
+    const double* m = second_torque_rows.row[t];
+    subtract_row(sums[i].force, f);
+    add_row(sums[i].torque, first_torque_rows.row[t]);
     if (delivered_directly(i, j)) {
-      p.force[j] += force[t];
-      p.torque[j] += torque[t];
+      add_row(sums[j].force, f);
+      add_row(sums[j].torque, m);
     } else {
-      deferred[load_offset + index[t]] = {force[t], torque[t]};
+      deferred[load_offset + index[t]] = {{f[0], f[1], f[2]}, {m[0], m[1], m[2]}};
     }
   }
 }
@@ -315,6 +361,7 @@ DemSystem::DemSystem(const EngineParams& params, const std::vector<Sphere>& sphe
   p.rotation.assign(n, Vec3{});
   p.force.assign(n, Vec3{});
   p.torque.assign(n, Vec3{});
+  load_sums_.resize(n);
   p.prescribed.assign(n, 0);
   min_radius_ = *std::min_element(p.radius.begin(), p.radius.end());
   double mean_radius = 0;
@@ -709,7 +756,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
 #pragma omp critical(dem_bond_breaks)
         broken_this_step_.push_back(index[t]);
       }
-  deliver_pack(p, deferred_loads_, 0, index, pair, index.active, -force, -(g.arm_first * lever + moment), force,
+  deliver_pack(load_sums_.data(), deferred_loads_, 0, index, pair, index.active, force, -(g.arm_first * lever + moment),
                moment - g.arm_second * lever);
 }
 
@@ -758,7 +805,7 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
   const LaneVec lever = g.lever(force);
   index.store(g.motion.normal, values, contacts.normal, engaged);
   index.store(history.shear_force, values, contacts.shear_force, engaged);
-  deliver_pack(p, deferred_loads_, nb, index, pair, engaged, -force, -(g.arm_first * lever), force,
+  deliver_pack(load_sums_.data(), deferred_loads_, nb, index, pair, engaged, force, -(g.arm_first * lever),
                -(g.arm_second * lever));
 }
 
@@ -793,8 +840,9 @@ void DemSystem::compute_forces(double increment_dt) {
           wc.active = 1;
         }
         f = linear_contact_step(params_.contact, wc.springs, overlap, wc.history, g.motion);
-        p.force[wc.particle] += f;
-        p.torque[wc.particle] -= g.arm_second * g.lever(f);
+        const Vec3 torque = -(g.arm_second * g.lever(f));
+        LoadSum& sum = load_sums_[wc.particle];
+        for (int a = 0; a < 3; ++a) sum.force[a] += f[a], sum.torque[a] += torque[a];
       } else if (wc.active) {
         wc = WallContact{wc.wall, wc.particle, 0, wc.reference_gap, {}, {}};
       }
@@ -806,7 +854,7 @@ void DemSystem::compute_forces(double increment_dt) {
 #pragma omp parallel if (n_i >= kParallelThreshold)
   {
 #pragma omp for schedule(static)
-    for (std::int64_t k = 0; k < n_i; ++k) p.force[k] = p.torque[k] = {};
+    for (std::int64_t k = 0; k < n_i; ++k) load_sums_[k] = LoadSum{};
     // Pass 1, the even chunks and then the odd ones: a chunk adds into its own spheres and the next chunk's,
     // so the chunks of one wave never share a sphere. Each sphere's sum therefore runs in a fixed order, the
     // same for every thread count: the interactions of the earlier of its own chunk and the chunk before it
@@ -820,7 +868,8 @@ void DemSystem::compute_forces(double increment_dt) {
     const std::int32_t last_entry = std::max<std::int32_t>(0, deferred_offsets_[n_i] - 1);
 #pragma omp for schedule(static)
     for (std::int64_t k = 0; k < n_i; ++k) {
-      Vec3 f = p.force[k], t = p.torque[k];
+      const LoadSum& sum = load_sums_[k];
+      Vec3 f{sum.force[0], sum.force[1], sum.force[2]}, t{sum.torque[0], sum.torque[1], sum.torque[2]};
       for (std::int32_t e = deferred_offsets_[k]; e < deferred_offsets_[k + 1]; ++e) {
         // The loads lie wherever their owners' interactions are: fetch ahead so that the misses overlap.
         __builtin_prefetch(&deferred_loads_[deferred_entries_[std::min(e + kGatherLookahead, last_entry)]]);

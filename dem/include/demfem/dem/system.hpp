@@ -217,6 +217,12 @@ struct PieceLoad {
   Vec3 torque;
 };
 
+/// A sphere's force and torque sums during the force pass, each padded to four doubles so that an interaction's
+/// share is added with one vector operation; one cache line per sphere.
+struct alignas(64) LoadSum {
+  double force[4] = {0, 0, 0, 0}, torque[4] = {0, 0, 0, 0};
+};
+
 struct InteractionCounts {
   std::size_t bonds_intact = 0, bonds_broken = 0, contacts = 0, wall_contacts = 0;
 };
@@ -322,6 +328,7 @@ class DemSystem {
   std::vector<std::int32_t> deferred_offsets_;  // per sphere into deferred_entries_
   std::vector<std::int32_t> deferred_entries_;  // indices into deferred_loads_, increasing
   std::vector<Vec3> wall_contact_forces_;     // force on the sphere, per wall contact
+  std::vector<LoadSum> load_sums_;            // per sphere, the force pass's sums (Particles::force after it)
   std::vector<std::int32_t> fill_;            // scratch of the index build
   struct DofLoad {
     double stiffness = 0, damping = 0;
