@@ -117,14 +117,37 @@ struct LaneOffsets {
   alignas(64) std::int32_t v[kLanes];
 };
 
-/// Lane t = base[offsets[t]]. (AVX-512 and AVX2 hardware gathers measured no faster than these inserts.)
-inline Lane gather(const double* base, const LaneOffsets& offsets) {
-  return pack([&](int t) { return base[offsets.v[t]]; });
-}
-/// Lane t = column[rows[t]].
-LaneVec gather(const std::vector<Vec3>& column, const LaneOffsets& rows) {
-  return {pack([&](int t) { return column[rows.v[t]].x; }), pack([&](int t) { return column[rows.v[t]].y; }),
-          pack([&](int t) { return column[rows.v[t]].z; })};
+/// Rows rows[offsets[t]] of a SphereState table, transposed: lane t of xyz and of w is that row's (v0, v1, v2) and
+/// v3. With AVX-512 eight 32-byte row loads and a register transpose replace 32 per-lane inserts (hardware
+/// gathers, AVX-512 and AVX2, measured no faster than the inserts).
+struct GatheredRows {
+  LaneVec xyz;
+  Lane w;
+};
+GatheredRows gather_rows(const std::vector<StateRow>& rows, const LaneOffsets& offsets) {
+  GatheredRows g;
+#if defined(__AVX512F__)
+  if constexpr (kLanes == 8) {
+    const auto two_rows = [&](int a, int b) {
+      return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(rows[offsets.v[a]].v)),
+                                _mm256_load_pd(rows[offsets.v[b]].v), 1);
+    };
+    const __m512d r04 = two_rows(0, 4), r15 = two_rows(1, 5), r26 = two_rows(2, 6), r37 = two_rows(3, 7);
+    // (x0 x1 z0 z1 x4 x5 z4 z5), (y0 y1 w0 w1 y4 y5 w4 w5), and the same of rows 2, 3, 6, 7.
+    const __m512d xz01 = _mm512_unpacklo_pd(r04, r15), yw01 = _mm512_unpackhi_pd(r04, r15);
+    const __m512d xz23 = _mm512_unpacklo_pd(r26, r37), yw23 = _mm512_unpackhi_pd(r26, r37);
+    const __m512i first = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13), second = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+    g.xyz.x = Lane(_mm512_permutex2var_pd(xz01, first, xz23));
+    g.xyz.y = Lane(_mm512_permutex2var_pd(yw01, first, yw23));
+    g.xyz.z = Lane(_mm512_permutex2var_pd(xz01, second, xz23));
+    g.w = Lane(_mm512_permutex2var_pd(yw01, second, yw23));
+    return g;
+  }
+#endif
+  g.xyz = {pack([&](int t) { return rows[offsets.v[t]].v[0]; }), pack([&](int t) { return rows[offsets.v[t]].v[1]; }),
+           pack([&](int t) { return rows[offsets.v[t]].v[2]; })};
+  g.w = pack([&](int t) { return rows[offsets.v[t]].v[3]; });
+  return g;
 }
 
 /// The interactions of one pack: lanes begin .. end - 1 hold interactions first + t, the interactions
@@ -196,45 +219,45 @@ struct PackedPair {
   Lane radius_first, radius_second;
 
   template <class KeyOf>
-  PackedPair(const Particles& p, const Periodicity& periodicity, const PackIndex& index, KeyOf key_of) {
+  PackedPair(const SphereState& state, const Periodicity& periodicity, const PackIndex& index, KeyOf key_of) {
     bool shifted = false;
     for (int t = 0; t < kLanes; ++t) {
       const PairKey& key = key_of(index[t]);
       first.v[t] = key.i, second.v[t] = key.j;
       shifted |= key.shift_x != 0 || key.shift_y != 0;
     }
+    const GatheredRows place_first = gather_rows(state.place, first), place_second = gather_rows(state.place, second);
     // The branch vector as DemSystem::branch computes it: x_j - x_i, then the periodic image shift (most packs
     // have none).
-    branch = gather(p.position, second) - gather(p.position, first);
+    branch = place_second.xyz - place_first.xyz;
     if (shifted) {
       branch.x += pack([&](int t) { return key_of(index[t]).shift_x * periodicity.length[0]; });
       branch.y += pack([&](int t) { return key_of(index[t]).shift_y * periodicity.length[1]; });
     }
-    radius_first = gather(p.radius.data(), first);
-    radius_second = gather(p.radius.data(), second);
+    radius_first = place_first.w;
+    radius_second = place_second.w;
     distance2 = norm2(branch);
     distance = lane_sqrt(distance2);
     gap = distance - radius_first - radius_second;
   }
 
   Lane min_radius() const { return lane_min(radius_first, radius_second); }
-  /// The reduced mass m_i m_j / (m_i + m_j), as DemSystem::contact_mass computes it.
-  Lane contact_mass(const Particles& p) const {
-    const Lane mass_first = gather(p.mass.data(), first), mass_second = gather(p.mass.data(), second);
-    return mass_first * mass_second / (mass_first + mass_second);
-  }
 
-  /// The contact geometry and relative motion (PairGeometry) against the previous normals.
-  PairGeometry<Lane> geometry(const Particles& p, const LaneVec& previous_normal, double dt) const {
+  /// The contact geometry and relative motion (PairGeometry) against the previous normals, and the reduced mass
+  /// m_i m_j / (m_i + m_j) as DemSystem::contact_mass computes it.
+  PairGeometry<Lane> geometry(const SphereState& state, const LaneVec& previous_normal, double dt,
+                              Lane& contact_mass) const {
     PairGeometry<Lane> g;
     const LaneVec normal = branch * (1.0 / distance);
     g.arm_first = radius_first + 0.5 * gap;
     g.arm_second = radius_second + 0.5 * gap;
-    const LaneVec vi = gather(p.velocity, first), vj = gather(p.velocity, second);
-    const LaneVec wi = gather(p.angular_velocity, first), wj = gather(p.angular_velocity, second);
+    const GatheredRows motion_first = gather_rows(state.motion, first), motion_second = gather_rows(state.motion, second);
+    const LaneVec &vi = motion_first.xyz, &vj = motion_second.xyz;
+    const LaneVec wi = gather_rows(state.spin, first).xyz, wj = gather_rows(state.spin, second).xyz;
     const LaneVec velocity = vj - vi - cross(g.arm_second * wj + g.arm_first * wi, normal);
     g.motion =
         ContactMotionT<Lane>::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt);
+    contact_mass = motion_first.w * motion_second.w / (motion_first.w + motion_second.w);
     return g;
   }
 };
@@ -362,6 +385,7 @@ DemSystem::DemSystem(const EngineParams& params, const std::vector<Sphere>& sphe
   p.force.assign(n, Vec3{});
   p.torque.assign(n, Vec3{});
   load_sums_.resize(n);
+  sphere_state_.resize(n);
   p.prescribed.assign(n, 0);
   min_radius_ = *std::min_element(p.radius.begin(), p.radius.end());
   double mean_radius = 0;
@@ -707,13 +731,13 @@ void DemSystem::build_interaction_index() {
 __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
                                                    double increment_dt, const BondStrength& strength) {
   const PackIndex index(first, lo, hi);
-  Particles& p = particles_;
   BondColumns& bonds = bonds_;
   BlockTable<BondColumns::kWidth>& values = bonds.values;
   values.prefetch(static_cast<std::size_t>(first) + kPrefetchRows);
   const auto key_of = [&](std::int32_t b) -> const PairKey& { return bonds.pair[b]; };
-  const PackedPair pair(p, periodicity_, index, key_of);
-  const PairGeometry<Lane> g = pair.geometry(p, index.load(values, bonds.normal), increment_dt);
+  const PackedPair pair(sphere_state_, periodicity_, index, key_of);
+  Lane contact_mass;
+  const PairGeometry<Lane> g = pair.geometry(sphere_state_, index.load(values, bonds.normal), increment_dt, contact_mass);
 
   // Springs and section from L, the radii and the masses, exactly as bond_record derives them.
   const Lane length = index.load(values, bonds.stiffness_length), min_radius = pair.min_radius();
@@ -731,7 +755,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
   const LaneMask holds = intact && !failure.tension && !failure.shear;
 
   const LinearSpringsT<Lane> springs =
-      make_linear_springs(params_.bonded_linear, min_radius, length, pair.contact_mass(p));
+      make_linear_springs(params_.bonded_linear, min_radius, length, contact_mass);
   LinearHistoryT<Lane> linear_history{index.load(values, bonds.linear_shear_force)};
   const Lane overlap = index.load(values, bonds.reference_gap) - g.motion.gap;
   const LaneMask touching = overlap >= 0.0;
@@ -766,14 +790,13 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
 __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
                                                       double increment_dt) {
   const PackIndex index(first, lo, hi);
-  Particles& p = particles_;
   ContactColumns& contacts = contacts_;
   BlockTable<ContactColumns::kWidth>& values = contacts.values;
   values.prefetch(static_cast<std::size_t>(first) + kPrefetchRows);
   const std::size_t nb = bonds_.size();
   const double contact_gap = params_.contact_reference_gap;
   const auto key_of = [&](std::int32_t c) -> const PairKey& { return contacts.pair[c]; };
-  const PackedPair pair(p, periodicity_, index, key_of);
+  const PackedPair pair(sphere_state_, periodicity_, index, key_of);
   const Lane reach = pair.radius_first + pair.radius_second + contact_gap;
   const Lane overlap = contact_gap - pair.gap;
   // Most list entries are near misses: their geometry is never needed.
@@ -794,12 +817,13 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
     }
   }
   if (!any) return;
-  const PairGeometry<Lane> g = pair.geometry(p, index.load(values, contacts.normal), increment_dt);
+  Lane contact_mass;
+  const PairGeometry<Lane> g = pair.geometry(sphere_state_, index.load(values, contacts.normal), increment_dt, contact_mass);
   // Springs from L, the radii and the masses, exactly as contact_record derives them (a unit length in the
   // lanes not engaged keeps their dropped arithmetic finite).
   const Lane length = select(engaged, index.load(values, contacts.stiffness_length), Lane(1.0));
   const LinearSpringsT<Lane> springs =
-      make_linear_springs(params_.contact, pair.min_radius(), length, pair.contact_mass(p));
+      make_linear_springs(params_.contact, pair.min_radius(), length, contact_mass);
   LinearHistoryT<Lane> history{index.load(values, contacts.shear_force)};
   const LaneVec force = linear_contact_step(params_.contact, springs, overlap, history, g.motion);
   const LaneVec lever = g.lever(force);
@@ -854,7 +878,10 @@ void DemSystem::compute_forces(double increment_dt) {
 #pragma omp parallel if (n_i >= kParallelThreshold)
   {
 #pragma omp for schedule(static)
-    for (std::int64_t k = 0; k < n_i; ++k) load_sums_[k] = LoadSum{};
+    for (std::int64_t k = 0; k < n_i; ++k) {
+      load_sums_[k] = LoadSum{};
+      sphere_state_.set(k, p);
+    }
     // Pass 1, the even chunks and then the odd ones: a chunk adds into its own spheres and the next chunk's,
     // so the chunks of one wave never share a sphere. Each sphere's sum therefore runs in a fixed order, the
     // same for every thread count: the interactions of the earlier of its own chunk and the chunk before it

@@ -223,6 +223,24 @@ struct alignas(64) LoadSum {
   double force[4] = {0, 0, 0, 0}, torque[4] = {0, 0, 0, 0};
 };
 
+/// Four doubles of one sphere's state, 32-byte aligned (SphereState).
+struct alignas(32) StateRow {
+  double v[4] = {0, 0, 0, 0};
+};
+
+/// The spheres' state as the force pass gathers it, copied from Particles at its start: position and radius,
+/// velocity and mass, angular velocity, one row each, so that a pack of spheres loads whole rows.
+struct SphereState {
+  std::vector<StateRow> place, motion, spin;
+
+  void resize(std::size_t n) { place.resize(n), motion.resize(n), spin.resize(n); }
+  void set(std::size_t k, const Particles& p) {
+    place[k] = {{p.position[k].x, p.position[k].y, p.position[k].z, p.radius[k]}};
+    motion[k] = {{p.velocity[k].x, p.velocity[k].y, p.velocity[k].z, p.mass[k]}};
+    spin[k] = {{p.angular_velocity[k].x, p.angular_velocity[k].y, p.angular_velocity[k].z, 0.0}};
+  }
+};
+
 struct InteractionCounts {
   std::size_t bonds_intact = 0, bonds_broken = 0, contacts = 0, wall_contacts = 0;
 };
@@ -329,6 +347,7 @@ class DemSystem {
   std::vector<std::int32_t> deferred_entries_;  // indices into deferred_loads_, increasing
   std::vector<Vec3> wall_contact_forces_;     // force on the sphere, per wall contact
   std::vector<LoadSum> load_sums_;            // per sphere, the force pass's sums (Particles::force after it)
+  SphereState sphere_state_;                  // per sphere, what the force pass gathers
   std::vector<std::int32_t> fill_;            // scratch of the index build
   struct DofLoad {
     double stiffness = 0, damping = 0;
