@@ -247,18 +247,16 @@ struct PackedPair {
   /// m_i m_j / (m_i + m_j) as DemSystem::contact_mass computes it.
   PairGeometry<Lane> geometry(const SphereState& state, const LaneVec& previous_normal, double dt,
                               Lane& contact_mass) const {
-    PairGeometry<Lane> g;
     const LaneVec normal = branch * (1.0 / distance);
-    g.arm_first = radius_first + 0.5 * gap;
-    g.arm_second = radius_second + 0.5 * gap;
+    const Lane arm_first = radius_first + 0.5 * gap, arm_second = radius_second + 0.5 * gap;
     const GatheredRows motion_first = gather_rows(state.motion, first), motion_second = gather_rows(state.motion, second);
     const LaneVec &vi = motion_first.xyz, &vj = motion_second.xyz;
     const LaneVec wi = gather_rows(state.spin, first).xyz, wj = gather_rows(state.spin, second).xyz;
-    const LaneVec velocity = vj - vi - cross(g.arm_second * wj + g.arm_first * wi, normal);
-    g.motion =
-        ContactMotionT<Lane>::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt);
+    const LaneVec velocity = vj - vi - cross(arm_second * wj + arm_first * wi, normal);
     contact_mass = motion_first.w * motion_second.w / (motion_first.w + motion_second.w);
-    return g;
+    // Built in place: a copy of the packed motion (a kilobyte) cost a memcpy call per pack.
+    return {ContactMotionT<Lane>::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt),
+            arm_first, arm_second};
   }
 };
 
