@@ -103,14 +103,13 @@ struct LaneRows {
   }
 };
 
-/// sum += row and sum -= row, component by component, as one 256-bit operation (both 32-byte aligned).
+/// Four doubles of a 32-byte aligned row (LaneRows, LoadSum) as one 256-bit value, and a per-element mask.
 using RowVector = double __attribute__((vector_size(32), aligned(32), may_alias));
-inline void add_row(double* sum, const double* row) {
-  *reinterpret_cast<RowVector*>(sum) += *reinterpret_cast<const RowVector*>(row);
-}
-inline void subtract_row(double* sum, const double* row) {
-  *reinterpret_cast<RowVector*>(sum) -= *reinterpret_cast<const RowVector*>(row);
-}
+using RowMask = long long __attribute__((vector_size(32)));
+inline RowVector load_row(const double* row) { return *reinterpret_cast<const RowVector*>(row); }
+inline void store_row(double* out, const RowVector& v) { *reinterpret_cast<RowVector*>(out) = v; }
+/// sum += row, component by component.
+inline void add_row(double* sum, const double* row) { store_row(sum, load_row(sum) + load_row(row)); }
 
 /// Per-lane element offsets for a gather.
 struct LaneOffsets {
@@ -272,20 +271,33 @@ inline bool delivered_directly(std::int32_t first, std::int32_t second) {
 }
 
 /// Adds both pieces' shares of every delivered lane (index.begin <= t < index.end) to the spheres' sums, in lane
-/// order: piece 2 gets `force` and `second_torque`, piece 1 -force (subtracted, which is exactly adding the
-/// negation) and `first_torque`. Piece 2's share of a pair not delivered directly is left in
+/// order: piece 2 gets `force` and `second_torque`, piece 1 -force and `first_torque`. Piece 2's share of a pair not delivered directly is left in
 /// deferred[load_offset + interaction] instead.
 void deliver_pack(LoadSum* sums, std::vector<PieceLoad>& deferred, std::size_t load_offset, const PackIndex& index,
                   const PackedPair& pair, const LaneMask& delivered, const LaneVec& force, const LaneVec& first_torque,
                   const LaneVec& second_torque) {
   const LaneRows force_rows(force), first_torque_rows(first_torque), second_torque_rows(second_torque);
+  // Piece 1's sums stay in registers while consecutive lanes share their sphere, as a sphere's interactions do,
+  // so that a lane's add does not wait for the store and reload of the lane before. The sphere's sums are
+  // still stored at every lane, so a later piece-2 add to it in this pack reads them up to date. The register
+  // is chosen by a blend and the reload, when not needed, reads a zero row: a branch here mispredicts.
+  alignas(32) static constexpr double kZeroRow[4] = {0, 0, 0, 0};
+  RowVector force_sum{}, torque_sum{};
+  std::int32_t running = -1;
   for (int t = index.begin; t < index.end; ++t) {
     if (!delivered[t]) continue;
     const std::int32_t i = pair.first.v[t], j = pair.second.v[t];
     const double* f = force_rows.row[t];
     const double* m = second_torque_rows.row[t];
-    subtract_row(sums[i].force, f);
-    add_row(sums[i].torque, first_torque_rows.row[t]);
+    const bool same = i == running;
+    const RowMask keep = RowMask{} - static_cast<long long>(same);
+    force_sum = keep ? force_sum : load_row(same ? kZeroRow : sums[i].force);
+    torque_sum = keep ? torque_sum : load_row(same ? kZeroRow : sums[i].torque);
+    force_sum -= load_row(f);  // exactly adding -force
+    torque_sum += load_row(first_torque_rows.row[t]);
+    store_row(sums[i].force, force_sum);
+    store_row(sums[i].torque, torque_sum);
+    running = i;
     if (delivered_directly(i, j)) {
       add_row(sums[j].force, f);
       add_row(sums[j].torque, m);
