@@ -15,9 +15,8 @@
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
-# BUILD_DIR: default ./build (scripts/build.sh) when it is configured, else a FEM-less ./build-dem.
-build="${BUILD_DIR:-$root/build}"
-[[ -n "${BUILD_DIR:-}" || -f "$build/CMakeCache.txt" ]] || build="$root/build-dem"
+source "$here/lib.sh"
+build="$(demfem_build_dir "$root")"
 fcc_steps=2000
 sandstone_steps=1000
 threads=1
@@ -31,8 +30,7 @@ while [[ $# -gt 0 ]]; do
     *) echo "usage: $0 [--steps N] [--threads T] [--no-yade]" >&2; exit 2 ;;
   esac
 done
-[[ -f "$build/CMakeCache.txt" ]] || cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DDEMFEM_WITH_FEM=OFF > /dev/null
-cmake --build "$build" --target dem_bench demfem -j 2 > /dev/null
+demfem_build "$root" "$build" dem_bench demfem
 
 yade_bin=""
 if [[ $use_yade == 1 ]]; then
@@ -45,7 +43,6 @@ fi
 
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-field() { sed -n -E "s/(^|.* )$1=([^ ]*).*/\2/p" <<< "$2" | head -1; }
 row() { printf '%-11s %-7s %6s %12s %21s %8s %8s\n' "$@"; }
 
 row scene engine steps dt_s particle_steps/cpu_s spheres bonds

@@ -8,9 +8,8 @@
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
-# BUILD_DIR: default ./build (scripts/build.sh) when it is configured, else a FEM-less ./build-dem.
-build="${BUILD_DIR:-$root/build}"
-[[ -n "${BUILD_DIR:-}" || -f "$build/CMakeCache.txt" ]] || build="$root/build-dem"
+source "$here/lib.sh"
+build="$(demfem_build_dir "$root")"
 steps=2000
 threads=1
 use_lammps=1
@@ -23,8 +22,7 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 
-[[ -f "$build/CMakeCache.txt" ]] || cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DDEMFEM_WITH_FEM=OFF > /dev/null
-cmake --build "$build" --target dem_bench -j 2 > /dev/null
+demfem_build "$root" "$build" dem_bench
 
 lmp_bin=""
 if [[ $use_lammps == 1 ]]; then
@@ -35,7 +33,6 @@ if [[ $use_lammps == 1 ]]; then
   fi
 fi
 
-field() { sed -n -E "s/(^|.* )$1=([^ ]*).*/\2/p" <<< "$2" | head -1; }
 
 printf '%-8s %-8s %12s %14s %18s %10s\n' lattice engine steps dt_s particle_steps/cpu_s force_N
 for lattice in sc fcc; do
