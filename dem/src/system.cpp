@@ -16,7 +16,6 @@
 #pragma GCC diagnostic pop
 #include <istream>
 #include <limits>
-#include <omp.h>
 #include <ostream>
 #include <tuple>
 
@@ -87,7 +86,8 @@ struct LaneRows {
       const auto rows_of = [&](const __m512d& xy, const __m512d& z0, int lane) {
         // (xy blocks k, k+1 | z blocks k, k+1), then reordered to rows lane and lane + 2.
         const __m512d low = _mm512_shuffle_f64x2(xy, z0, 0x44), high = _mm512_shuffle_f64x2(xy, z0, 0xEE);
-        const __m512d low_rows = _mm512_shuffle_f64x2(low, low, 0xD8), high_rows = _mm512_shuffle_f64x2(high, high, 0xD8);
+        const __m512d low_rows = _mm512_shuffle_f64x2(low, low, 0xD8);
+        const __m512d high_rows = _mm512_shuffle_f64x2(high, high, 0xD8);
         _mm256_store_pd(row[lane], _mm512_castpd512_pd256(low_rows));
         _mm256_store_pd(row[lane + 2], _mm512_extractf64x4_pd(low_rows, 1));
         _mm256_store_pd(row[lane + 4], _mm512_castpd512_pd256(high_rows));
@@ -99,7 +99,8 @@ struct LaneRows {
     }
 #endif
     const Unpacked u(v);
-    for (int t = 0; t < kLanes; ++t) row[t][0] = u.v[0][t], row[t][1] = u.v[1][t], row[t][2] = u.v[2][t], row[t][3] = 0.0;
+    for (int t = 0; t < kLanes; ++t)
+      row[t][0] = u.v[0][t], row[t][1] = u.v[1][t], row[t][2] = u.v[2][t], row[t][3] = 0.0;
   }
 };
 
@@ -135,7 +136,8 @@ GatheredRows gather_rows(const std::vector<StateRow>& rows, const LaneOffsets& o
     // (x0 x1 z0 z1 x4 x5 z4 z5), (y0 y1 w0 w1 y4 y5 w4 w5), and the same of rows 2, 3, 6, 7.
     const __m512d xz01 = _mm512_unpacklo_pd(r04, r15), yw01 = _mm512_unpackhi_pd(r04, r15);
     const __m512d xz23 = _mm512_unpacklo_pd(r26, r37), yw23 = _mm512_unpackhi_pd(r26, r37);
-    const __m512i first = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13), second = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+    const __m512i first = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+    const __m512i second = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
     g.xyz.x = Lane(_mm512_permutex2var_pd(xz01, first, xz23));
     g.xyz.y = Lane(_mm512_permutex2var_pd(yw01, first, yw23));
     g.xyz.z = Lane(_mm512_permutex2var_pd(xz01, second, xz23));
@@ -248,7 +250,8 @@ struct PackedPair {
                               Lane& contact_mass) const {
     const LaneVec normal = branch * (1.0 / distance);
     const Lane arm_first = radius_first + 0.5 * gap, arm_second = radius_second + 0.5 * gap;
-    const GatheredRows motion_first = gather_rows(state.motion, first), motion_second = gather_rows(state.motion, second);
+    const GatheredRows motion_first = gather_rows(state.motion, first);
+    const GatheredRows motion_second = gather_rows(state.motion, second);
     const LaneVec &vi = motion_first.xyz, &vj = motion_second.xyz;
     const LaneVec wi = gather_rows(state.spin, first).xyz, wj = gather_rows(state.spin, second).xyz;
     const LaneVec velocity = vj - vi - cross(arm_second * wj + arm_first * wi, normal);
@@ -271,8 +274,8 @@ inline bool delivered_directly(std::int32_t first, std::int32_t second) {
 }
 
 /// Adds both pieces' shares of every delivered lane (index.begin <= t < index.end) to the spheres' sums, in lane
-/// order: piece 2 gets `force` and `second_torque`, piece 1 -force and `first_torque`. Piece 2's share of a pair not delivered directly is left in
-/// deferred[load_offset + interaction] instead.
+/// order: piece 2 gets `force` and `second_torque`, piece 1 -force and `first_torque`. Piece 2's share of a pair
+/// not delivered directly is left in deferred[load_offset + interaction] instead.
 void deliver_pack(LoadSum* sums, std::vector<PieceLoad>& deferred, std::size_t load_offset, const PackIndex& index,
                   const PackedPair& pair, const LaneMask& delivered, const LaneVec& force, const LaneVec& first_torque,
                   const LaneVec& second_torque) {
@@ -747,7 +750,8 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
   const auto key_of = [&](std::int32_t b) -> const PairKey& { return bonds.pair[b]; };
   const PackedPair pair(sphere_state_, periodicity_, index, key_of);
   Lane contact_mass;
-  const PairGeometry<Lane> g = pair.geometry(sphere_state_, index.load(values, bonds.normal), increment_dt, contact_mass);
+  const PairGeometry<Lane> g =
+      pair.geometry(sphere_state_, index.load(values, bonds.normal), increment_dt, contact_mass);
 
   // Springs and section from L, the radii and the masses, exactly as bond_record derives them.
   const Lane length = index.load(values, bonds.stiffness_length), min_radius = pair.min_radius();
@@ -828,7 +832,8 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
   }
   if (!any) return;
   Lane contact_mass;
-  const PairGeometry<Lane> g = pair.geometry(sphere_state_, index.load(values, contacts.normal), increment_dt, contact_mass);
+  const PairGeometry<Lane> g =
+      pair.geometry(sphere_state_, index.load(values, contacts.normal), increment_dt, contact_mass);
   // Springs from L, the radii and the masses, exactly as contact_record derives them (a unit length in the
   // lanes not engaged keeps their dropped arithmetic finite).
   const Lane length = select(engaged, index.load(values, contacts.stiffness_length), Lane(1.0));
