@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -24,11 +25,22 @@ namespace {
 constexpr char kDriverMagic[8] = {'D', 'E', 'M', 'C', 'O', 'M', 'P', '2'};
 
 /// What a checkpoint must have been written with to continue this run: parameters and loading.
+/// What a checkpoint must have been written with. The spheres enter by a 64-bit FNV-1a hash of their values in
+/// the engine's order, so that a checkpoint of another model, or of this one in another numbering (builds
+/// before spatial_order), is refused instead of restored onto the wrong spheres.
 std::string run_signature(const CompressionRequest& r) {
   nlohmann::json j = to_json(r.params);
   j["target_strain"] = r.target_strain;
   j["record_strains"] = r.record_strains;
   j["spheres"] = r.spheres.size();
+  std::uint64_t hash = 14695981039346656037ULL;
+  for (const Sphere& sphere : r.spheres)
+    for (const double v : {sphere.x, sphere.y, sphere.z, sphere.r}) {
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &v, sizeof bits);
+      for (int byte = 0; byte < 8; ++byte) hash = (hash ^ ((bits >> (8 * byte)) & 0xFF)) * 1099511628211ULL;
+    }
+  j["sphere_hash"] = hash;
   j["control_points"] = r.control_points.size();
   return j.dump();
 }

@@ -341,6 +341,10 @@ TEST(DemCompression, RestartContinuesBitForBit) {
     other.params.engine.density = 2000;
     CompressionRun mismatched(other);
     EXPECT_THROW(mismatched.restore(path), InputError);
+    CompressionRequest moved = request;  // as many spheres, one of them elsewhere: another model
+    moved.spheres[0].x += 1e-3;
+    CompressionRun other_model(moved);
+    EXPECT_THROW(other_model.restore(path), InputError);
     std::filesystem::remove(path);
     EXPECT_GT(straight.system().counts().contacts, 0u);
     EXPECT_EQ(resumed.system().step_count(), straight.system().step_count());
