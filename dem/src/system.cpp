@@ -353,12 +353,15 @@ std::vector<std::int32_t> spatial_order(const std::vector<Sphere>& spheres) {
     largest = std::max(largest, s.r);
   }
   const double cell = 2.0 * largest;
-  const auto key = [&](std::int32_t k) {
+  const auto c = [&](double x, double low) { return static_cast<std::int64_t>(std::floor((x - low) / cell)); };
+  std::vector<std::tuple<std::int64_t, std::int64_t, std::int64_t, std::int32_t>> keys;
+  keys.reserve(spheres.size());
+  for (std::size_t k = 0; k < spheres.size(); ++k) {
     const Sphere& s = spheres[k];
-    const auto c = [&](double x, double low) { return static_cast<std::int64_t>(std::floor((x - low) / cell)); };
-    return std::tuple{c(s.z, lower.z), c(s.y, lower.y), c(s.x, lower.x), k};
-  };
-  std::sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) { return key(a) < key(b); });
+    keys.emplace_back(c(s.z, lower.z), c(s.y, lower.y), c(s.x, lower.x), static_cast<std::int32_t>(k));
+  }
+  std::sort(keys.begin(), keys.end());
+  for (std::size_t k = 0; k < keys.size(); ++k) order[k] = std::get<3>(keys[k]);
   return order;
 }
 
