@@ -62,6 +62,13 @@ Vec3T<T> select(const Mask& m, const Vec3T<T>& a, const Vec3T<T>& b) {
   return {select(m, a.x, b.x), select(m, a.y, b.y), select(m, a.z, b.z)};
 }
 
+/// Whether any lane is set.
+inline bool lane_any(bool m) { return m; }
+template <class Mask>
+bool lane_any(const Mask& m) {
+  return any_of(m);
+}
+
 inline double lane_sqrt(double v) { return std::sqrt(v); }
 template <class T>
 T lane_sqrt(const T& v) {

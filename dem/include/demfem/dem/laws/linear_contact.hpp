@@ -2,6 +2,7 @@
 // Linear contact model with Coulomb slip and viscous dashpots (PFC5+ "linear", dem-model.md §1.3,
 // §1.4): the sphere-wall contact, every contact created during loading, and the linear group of a
 // parallel-bonded contact (which it keeps after the bond breaks).
+#include <cmath>
 #include <string>
 
 #include "demfem/common/error.hpp"
@@ -44,10 +45,13 @@ template <class T>
 LinearSpringsT<T> make_linear_springs(const LinearContactParams& p, const T& area_radius, const T& length,
                                       const T& contact_mass) {
   LinearSpringsT<T> s;
-  s.kn = p.young_modulus * kPi * area_radius * area_radius / length;
-  s.ks = s.kn / p.stiffness_ratio;
-  s.cn = 2.0 * p.normal_damping_ratio * lane_sqrt(contact_mass * s.kn);
-  s.cs = 2.0 * p.shear_damping_ratio * lane_sqrt(contact_mass * s.ks);
+  // One reciprocal and one root: sqrt(m_c k_s) = sqrt(m_c k_n) / sqrt(k*).
+  const double inverse_ratio = 1.0 / p.stiffness_ratio;
+  s.kn = (p.young_modulus * kPi) * area_radius * area_radius * (1.0 / length);
+  s.ks = s.kn * inverse_ratio;
+  const T root = lane_sqrt(contact_mass * s.kn);
+  s.cn = (2.0 * p.normal_damping_ratio) * root;
+  s.cs = (2.0 * p.shear_damping_ratio * std::sqrt(inverse_ratio)) * root;
   return s;
 }
 
@@ -84,11 +88,17 @@ Vec3T<T> linear_contact_step(const LinearContactParams& p, const LinearSpringsT<
     const T limit = p.friction * lane_abs(normal_force + normal_dashpot);
     const Vec3T<T> total = shear + shear_dashpot;
     const T total2 = norm2(total);
-    shear = select(total2 > limit * limit, total * (limit / lane_sqrt(total2)) - shear_dashpot, shear);
+    const auto slips = total2 > limit * limit;
+    if (lane_any(slips)) shear = select(slips, total * (limit / lane_sqrt(total2)) - shear_dashpot, shear);
   } else {
+    // Without a Coulomb limit (mu = 0, or no normal force) the spring keeps no shear; otherwise the division
+    // and root of the cap run only for a pack in which some lane slips, which is rare.
     const T limit = p.friction * normal_force;
+    const auto limited = limit > 0.0;
+    shear = select(limited, shear, Vec3T<T>{});
     const T shear2 = norm2(shear);
-    shear = select(shear2 > limit * limit, shear * (limit / lane_sqrt(shear2)), shear);
+    const auto slips = limited && shear2 > limit * limit;
+    if (lane_any(slips)) shear = select(slips, shear * (limit / lane_sqrt(shear2)), shear);
   }
   h.shear_force = shear;
   return (normal_force + normal_dashpot) * m.normal + shear + shear_dashpot;
