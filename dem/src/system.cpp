@@ -43,8 +43,8 @@ struct PairGeometry {
 };
 
 // The force pass runs every sphere-sphere interaction law on a pack of kLanes interactions at once
-// (vec3.hpp): packed lanes do exactly the arithmetic of the scalar law, in the same order, so results
-// are bit-identical to a scalar pass and independent of the pack width and the thread count.
+// (vec3.hpp): packed lanes do the arithmetic of the scalar law, in the same order, so results are
+// independent of the pack width and the thread count.
 namespace stdx = std::experimental;
 using Lane = stdx::native_simd<double>;
 using LaneMask = Lane::mask_type;
@@ -851,7 +851,7 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
                -(g.arm_second * lever));
 }
 
-void DemSystem::compute_forces(double increment_dt) {
+bool DemSystem::compute_forces(double increment_dt, bool within_step) {
   Particles& p = particles_;
   const auto n_i = static_cast<std::int64_t>(p.size());
   const double alpha = params_.local_damping;
@@ -893,12 +893,13 @@ void DemSystem::compute_forces(double increment_dt) {
   };
   const std::int64_t chunks = (n_i + (std::int64_t{1} << kChunkShift) - 1) >> kChunkShift;
 
+  const double half_kick = within_step ? 0.5 * dt_ : 0.0;
+  int non_finite = 0;
 #pragma omp parallel if (n_i >= kParallelThreshold)
   {
+    if (!within_step) {
 #pragma omp for schedule(static)
-    for (std::int64_t k = 0; k < n_i; ++k) {
-      load_sums_[k] = LoadSum{};
-      sphere_state_.set(k, p);
+      for (std::int64_t k = 0; k < n_i; ++k) begin_sphere_loads(static_cast<std::size_t>(k));
     }
     // Pass 1, the even chunks and then the odd ones: a chunk adds into its own spheres and the next chunk's,
     // so the chunks of one wave never share a sphere. Each sphere's sum therefore runs in a fixed order, the
@@ -909,9 +910,10 @@ void DemSystem::compute_forces(double increment_dt) {
       for (std::int64_t c = wave; c < chunks; c += 2)
         owned_interactions(c << kChunkShift, std::min(n_i, (c + 1) << kChunkShift));
     }
-    // Pass 2: each sphere adds its deferred loads, in increasing interaction index.
+    // Pass 2: each sphere adds its deferred loads, in increasing interaction index, and within a step takes
+    // the second half kick of velocity Verlet (one sweep over the spheres instead of two).
     const std::int32_t last_entry = std::max<std::int32_t>(0, deferred_offsets_[n_i] - 1);
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) reduction(| : non_finite)
     for (std::int64_t k = 0; k < n_i; ++k) {
       const LoadSum& sum = load_sums_[k];
       Vec3 f{sum.force[0], sum.force[1], sum.force[2]}, t{sum.torque[0], sum.torque[1], sum.torque[2]};
@@ -928,6 +930,11 @@ void DemSystem::compute_forces(double increment_dt) {
       }
       p.force[k] = f;
       p.torque[k] = t;
+      if (within_step && !p.prescribed[k]) {
+        p.velocity[k] += (half_kick * p.inv_mass[k]) * f;
+        p.angular_velocity[k] += (half_kick * p.inv_inertia[k]) * t;
+        non_finite |= !std::isfinite(norm2(p.velocity[k]) + norm2(p.angular_velocity[k]));
+      }
     }
   }
 
@@ -946,6 +953,7 @@ void DemSystem::compute_forces(double increment_dt) {
       breaks_.push_back({step_, time_, b, bonds_.state[b], location});
     }
   }
+  return non_finite != 0;
 }
 
 // Stable step of the central-difference scheme per body and degree of freedom (dem-model.md §1.7):
@@ -1005,7 +1013,7 @@ double DemSystem::stable_limit() const {
 
 void DemSystem::initialize() {
   rebuild_neighbours();
-  compute_forces(0.0);
+  compute_forces(0.0, false);
   stable_dt_ = smallest_stable_dt_ = stable_limit();
   if (!std::isfinite(stable_dt_) && params_.time_step == 0.0)
     throw InputError("every sphere moves prescribed: give time_step, there is no stable limit to derive it from");
@@ -1046,6 +1054,7 @@ void DemSystem::step() {
     non_finite |= !std::isfinite(move2 + shift2);
     max_move2 = std::max(max_move2, move2);
     max_shift2 = std::max(max_shift2, shift2);
+    begin_sphere_loads(static_cast<std::size_t>(k));  // the force pass below reads the drifted state
   }
   if (non_finite) throw RunError(fmt::format("blow-up at step {}: a sphere reached a non-finite state", step_ + 1));
   const double blowup_move = 0.5 * min_radius_;
@@ -1065,15 +1074,7 @@ void DemSystem::step() {
   // skin every pair that can touch before the next rebuild is already in the lists.
   const double max_shift = std::sqrt(max_shift2);
   if (2.0 * max_shift > skin_ || max_shift + max_wall_shift > skin_) rebuild_neighbours();
-  compute_forces(dt);
-#pragma omp parallel for schedule(static) reduction(| : non_finite) if (n_i >= kParallelThreshold)
-  for (std::int64_t k = 0; k < n_i; ++k) {
-    if (p.prescribed[k]) continue;
-    p.velocity[k] += (half * p.inv_mass[k]) * p.force[k];
-    p.angular_velocity[k] += (half * p.inv_inertia[k]) * p.torque[k];
-    non_finite |= !std::isfinite(norm2(p.velocity[k]) + norm2(p.angular_velocity[k]));
-  }
-  if (non_finite) throw RunError(fmt::format("blow-up at step {}: non-finite velocity", step_));
+  if (compute_forces(dt, true)) throw RunError(fmt::format("blow-up at step {}: non-finite velocity", step_));
 }
 
 double DemSystem::kinetic_energy() const {

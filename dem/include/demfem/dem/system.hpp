@@ -314,7 +314,16 @@ class DemSystem {
   void rebuild_neighbours();
   void collect_pairs(double extra_range, std::vector<PairKey>& out);
   void build_interaction_index();
-  void compute_forces(double increment_dt);
+  /// The forces at the current state, the interactions' history advanced by increment_dt. Within step()
+  /// (`within_step`), the drift pass has already refreshed sphere_state_ and zeroed load_sums_, and the force
+  /// pass's last sweep over the spheres also applies the step's second half kick; it then returns whether a
+  /// velocity became non-finite. Otherwise (initialize()) it refreshes them itself and moves nothing.
+  bool compute_forces(double increment_dt, bool within_step);
+  /// Start of a force pass for sphere k: its state rows from Particles, its sums zero.
+  void begin_sphere_loads(std::size_t k) {
+    load_sums_[k] = LoadSum{};
+    sphere_state_.set(k, particles_);
+  }
   /// Pass-1 force work on the interactions lo .. hi - 1 that fall in the pack starting at `first` (system.cpp).
   void bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt,
                  const BondStrength& strength);
