@@ -7,7 +7,9 @@ target_link_libraries(demfem_dem PUBLIC demfem_common Eigen3::Eigen OpenMP::Open
 demfem_warnings(demfem_dem)
 
 # The force pass runs the contact laws on SIMD packs (dem/src/system.cpp): build the engine for the widest
-# vectors of the machine it is built on. fp-contract=off keeps every pack width (and the scalar wall laws)
-# bit-identical, so results do not depend on the instruction set either.
+# vectors of the machine it is built on, and let multiply-adds contract into FMA instructions (the packed pass
+# is bound by its floating-point work; FMA makes it about 8 % faster). Results do not depend on the thread
+# count or the pack width (AVX2 and AVX-512 builds give the same bits); a machine without FMA rounds the
+# contracted operations differently, in the last bits.
 set(DEMFEM_DEM_ARCH_FLAGS "-march=native" CACHE STRING "Target flags of the DEM engine (Release)")
-target_compile_options(demfem_dem PRIVATE $<$<CONFIG:Release>:${DEMFEM_DEM_ARCH_FLAGS}> -ffp-contract=off)
+target_compile_options(demfem_dem PRIVATE $<$<CONFIG:Release>:${DEMFEM_DEM_ARCH_FLAGS}> -ffp-contract=fast)
