@@ -275,8 +275,8 @@ inline bool delivered_directly(std::int32_t first, std::int32_t second) {
 
 /// Adds both pieces' shares of every delivered lane (index.begin <= t < index.end) to the spheres' sums, in lane
 /// order: piece 2 gets `force` and `second_torque`, piece 1 -force and `first_torque`. Piece 2's share of a pair
-/// not delivered directly is left in deferred[load_offset + interaction] instead.
-void deliver_pack(LoadSum* sums, std::vector<PieceLoad>& deferred, std::size_t load_offset, const PackIndex& index,
+/// not delivered directly is left in deferred[slots[interaction]] instead.
+void deliver_pack(LoadSum* sums, PieceLoad* deferred, const std::int32_t* slots, const PackIndex& index,
                   const PackedPair& pair, const LaneMask& delivered, const LaneVec& force, const LaneVec& first_torque,
                   const LaneVec& second_torque) {
   const LaneRows force_rows(force), first_torque_rows(first_torque), second_torque_rows(second_torque);
@@ -305,13 +305,10 @@ void deliver_pack(LoadSum* sums, std::vector<PieceLoad>& deferred, std::size_t l
       add_row(sums[j].force, f);
       add_row(sums[j].torque, m);
     } else {
-      deferred[load_offset + index[t]] = {{f[0], f[1], f[2]}, {m[0], m[1], m[2]}};
+      deferred[slots[index[t]]] = {{f[0], f[1], f[2]}, {m[0], m[1], m[2]}};
     }
   }
 }
-
-/// How many piece-2 loads ahead the gather of pass 2 prefetches.
-constexpr std::int32_t kGatherLookahead = 8;
 
 /// Sphere (piece 2) against wall (piece 1).
 inline PairGeometry<double> wall_geometry(const Particles& p, const Wall& wall, std::size_t k, double dt) {
@@ -711,9 +708,9 @@ void DemSystem::rebuild_neighbours() {
   ++rebuilds_;
 }
 
-// Ranges of each sphere's own interactions (it is piece 1), and the list of deferred loads each sphere
-// receives as piece 2 in increasing index: every force sum then runs in an order that does not depend on the
-// thread count (DESIGN.md §4 determinism; compute_forces).
+// Ranges of each sphere's own interactions (it is piece 1), and the slots of the deferred loads each sphere
+// receives as piece 2, consecutive and in increasing interaction index: every force sum then runs in an order
+// that does not depend on the thread count (DESIGN.md §4 determinism; compute_forces).
 void DemSystem::build_interaction_index() {
   const std::size_t n = particles_.size();
   const std::size_t nb = bonds_.size(), nc = contacts_.size();
@@ -735,11 +732,11 @@ void DemSystem::build_interaction_index() {
     return delivered_directly(key.i, key.j) ? -1 : key.j;
   };
   ranges(deferred_offsets_, nb + nc, deferred_to);
-  deferred_entries_.resize(static_cast<std::size_t>(deferred_offsets_[n]));
+  deferred_slots_.assign(nb + nc, -1);
   fill_.assign(deferred_offsets_.begin(), deferred_offsets_.end() - 1);
   for (std::size_t e = 0; e < nb + nc; ++e)
-    if (const std::int32_t k = deferred_to(e); k >= 0) deferred_entries_[fill_[k]++] = static_cast<std::int32_t>(e);
-  deferred_loads_.assign(nb + nc, PieceLoad{});
+    if (const std::int32_t k = deferred_to(e); k >= 0) deferred_slots_[e] = fill_[k]++;
+  deferred_loads_.assign(static_cast<std::size_t>(deferred_offsets_[n]), PieceLoad{});
   wall_contact_forces_.assign(wall_contacts_.size(), Vec3{});
 }
 
@@ -797,7 +794,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
 #pragma omp critical(dem_bond_breaks)
         broken_this_step_.push_back(index[t]);
       }
-  deliver_pack(load_sums_.data(), deferred_loads_, 0, index, pair, index.active, force, -(g.arm_first * lever + moment),
+  deliver_pack(load_sums_.data(), deferred_loads_.data(), deferred_slots_.data(), index, pair, index.active, force, -(g.arm_first * lever + moment),
                moment - g.arm_second * lever);
 }
 
@@ -823,7 +820,7 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
     const std::int32_t c = index[t];
     if (!engaged[t]) {
       if (contacts.active[c]) contacts.active[c] = 0, values.clear_row(c);
-      if (!delivered_directly(pair.first.v[t], pair.second.v[t])) deferred_loads_[nb + c] = PieceLoad{};
+      if (!delivered_directly(pair.first.v[t], pair.second.v[t])) deferred_loads_[deferred_slots_[nb + c]] = PieceLoad{};
       continue;
     }
     any = true;
@@ -847,7 +844,7 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
   const LaneVec lever = g.lever(force);
   index.store(g.motion.normal, values, contacts.normal, engaged);
   index.store(history.shear_force, values, contacts.shear_force, engaged);
-  deliver_pack(load_sums_.data(), deferred_loads_, nb, index, pair, engaged, force, -(g.arm_first * lever),
+  deliver_pack(load_sums_.data(), deferred_loads_.data(), deferred_slots_.data() + nb, index, pair, engaged, force, -(g.arm_first * lever),
                -(g.arm_second * lever));
 }
 
@@ -910,17 +907,14 @@ bool DemSystem::compute_forces(double increment_dt, bool within_step) {
       for (std::int64_t c = wave; c < chunks; c += 2)
         owned_interactions(c << kChunkShift, std::min(n_i, (c + 1) << kChunkShift));
     }
-    // Pass 2: each sphere adds its deferred loads, in increasing interaction index, and within a step takes
-    // the second half kick of velocity Verlet (one sweep over the spheres instead of two).
-    const std::int32_t last_entry = std::max<std::int32_t>(0, deferred_offsets_[n_i] - 1);
+    // Pass 2: each sphere adds its deferred loads, in increasing interaction index (its slots, consecutive),
+    // and within a step takes the second half kick of velocity Verlet (one sweep over the spheres, not two).
 #pragma omp for schedule(static) reduction(| : non_finite)
     for (std::int64_t k = 0; k < n_i; ++k) {
       const LoadSum& sum = load_sums_[k];
       Vec3 f{sum.force[0], sum.force[1], sum.force[2]}, t{sum.torque[0], sum.torque[1], sum.torque[2]};
       for (std::int32_t e = deferred_offsets_[k]; e < deferred_offsets_[k + 1]; ++e) {
-        // The loads lie wherever their owners' interactions are: fetch ahead so that the misses overlap.
-        __builtin_prefetch(&deferred_loads_[deferred_entries_[std::min(e + kGatherLookahead, last_entry)]]);
-        const PieceLoad& load = deferred_loads_[deferred_entries_[e]];
+        const PieceLoad& load = deferred_loads_[e];
         f += load.force;
         t += load.torque;
       }

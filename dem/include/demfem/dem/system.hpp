@@ -350,10 +350,12 @@ class DemSystem {
   // Interactions are stored sorted by their piece 1 (wall contacts by sphere), so the sphere that owns
   // them computes them in order; *_offsets_[k] .. [k+1] is sphere k's range.
   std::vector<std::int32_t> bond_offsets_, contact_offsets_, wall_offsets_;
-  // Piece-2 shares not delivered directly (deliver_pack), indexed by interaction: bonds, then contacts.
+  // Piece-2 shares not delivered directly (deliver_pack): deferred_slots_[e] is interaction e's slot in
+  // deferred_loads_ (bonds, then contacts; -1: delivered directly); sphere k receives the slots
+  // deferred_offsets_[k] .. [k + 1], in increasing interaction index.
   std::vector<PieceLoad> deferred_loads_;
-  std::vector<std::int32_t> deferred_offsets_;  // per sphere into deferred_entries_
-  std::vector<std::int32_t> deferred_entries_;  // indices into deferred_loads_, increasing
+  std::vector<std::int32_t> deferred_offsets_;
+  std::vector<std::int32_t> deferred_slots_;
   std::vector<Vec3> wall_contact_forces_;     // force on the sphere, per wall contact
   std::vector<LoadSum> load_sums_;            // per sphere, the force pass's sums (Particles::force after it)
   SphereState sphere_state_;                  // per sphere, what the force pass gathers
