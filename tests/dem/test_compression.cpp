@@ -6,7 +6,9 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <limits>
+#include <sstream>
 #include <string>
 #ifdef _OPENMP
 #include <omp.h>
@@ -301,6 +303,42 @@ TEST(DemCompression, ContactWithinOneGrainIsNotPoreClosing) {
   const nlohmann::json summary = run.summary();
   EXPECT_EQ(summary["first_contact_strain"], run.first_contact()->strain);
   EXPECT_TRUE(summary["pore_closing_contact_strain"].is_null());
+}
+
+TEST(DemCompression, BreaksNameTheInputRowsOfTheirSpheres) {
+  // A bent column listed top down: a bottom pair on x = 0.5 and a top sphere bonded to it at 45 degrees. The
+  // engine numbers the spheres bottom up, so its numbers and the input rows differ. A low cohesion breaks
+  // the bonds within the first steps of loading; every line of breaks.csv names two input rows whose centres
+  // lie either side of the recorded break location.
+  const double d = std::sqrt(0.5);
+  const std::vector<Sphere> spheres = profile({{0.5 + d, 1.5 + d}, {0.5, 1.5}, {0.5, 0.5}});
+  CompressionRequest request = block_request(spheres, 0.01);
+  request.params.engine.bond.cohesion = 1e3;
+  request.out_dir = (std::filesystem::temp_directory_path() / "demfem_test_break_rows").string();
+  std::filesystem::remove_all(request.out_dir);
+  CompressionRun run(request);
+  ASSERT_TRUE(run.run());
+  ASSERT_NE(run.sphere_rows(), (std::vector<std::int32_t>{0, 1, 2}));  // the bottom sphere comes first
+  ASSERT_FALSE(run.system().breaks().empty());
+  run.write_outputs();
+  std::ifstream csv(request.out_dir + "/breaks.csv");
+  std::string line;
+  std::getline(csv, line);
+  ASSERT_EQ(line, "step,time,bond,sphere_i,sphere_j,mode,x,y,z");
+  std::size_t lines = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> field;
+    std::stringstream row(line);
+    for (std::string value; std::getline(row, value, ',');) field.push_back(value);
+    ASSERT_EQ(field.size(), 9u) << line;
+    const Sphere& a = spheres.at(std::stoul(field[3]));
+    const Sphere& b = spheres.at(std::stoul(field[4]));
+    EXPECT_NEAR(std::stod(field[6]), 0.5 * (a.x + b.x), 0.05) << line;
+    EXPECT_NEAR(std::stod(field[8]), 0.5 * (a.z + b.z), 0.05) << line;
+    ++lines;
+  }
+  EXPECT_EQ(lines, run.system().breaks().size());
+  std::filesystem::remove_all(request.out_dir);
 }
 
 std::vector<double> flatten(const CompressionRun& run) {
