@@ -205,6 +205,9 @@ struct PackIndex {
 
 /// How far ahead of its pack the force pass asks for table rows.
 constexpr std::size_t kPrefetchRows = 128;
+/// How many interactions ahead of its pack the force pass asks for the sums and state rows of the piece-2
+/// spheres (32 and 64 measured alike on the FCC peer scene, 16 and 128 slower).
+constexpr std::size_t kPieceLookahead = 64;
 
 /// Runs pack(first) for the packs that hold the interactions lo .. hi - 1, aligned to kLanes.
 template <class Pack>
@@ -740,6 +743,20 @@ void DemSystem::build_interaction_index() {
   wall_contact_forces_.assign(wall_contacts_.size(), Vec3{});
 }
 
+// Asks the cache for the sums and state rows of the piece-2 spheres of interactions first .. first + kLanes - 1.
+// A sphere is first touched as piece 2 of a sphere about one layer below it, long after the drift pass wrote
+// its rows; without this the pass waits on those misses (the FCC peer scene ran about 19 % slower).
+void DemSystem::prefetch_pieces(const std::vector<PairKey>& pairs, std::size_t first) const {
+  const std::size_t end = std::min(first + kLanes, pairs.size());
+  for (std::size_t e = first; e < end; ++e) {
+    const std::int32_t j = pairs[e].j;
+    __builtin_prefetch(&load_sums_[j], 1);
+    __builtin_prefetch(&sphere_state_.place[j]);
+    __builtin_prefetch(&sphere_state_.motion[j]);
+    __builtin_prefetch(&sphere_state_.spin[j]);
+  }
+}
+
 // One pack of bonds (parallel bond plus its linear group, dem-model.md §1.4-§1.5), delivered in bond order.
 __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
                                                    double increment_dt, const BondStrength& strength) {
@@ -749,6 +766,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
   values.prefetch(static_cast<std::size_t>(first) + kPrefetchRows);
   const auto key_of = [&](std::int32_t b) -> const PairKey& { return bonds.pair[b]; };
   const PackedPair pair(sphere_state_, periodicity_, index, key_of);
+  prefetch_pieces(bonds.pair, static_cast<std::size_t>(first) + kPieceLookahead);
   Lane contact_mass;
   const PairGeometry<Lane> g =
       pair.geometry(sphere_state_, index.load(values, bonds.normal), increment_dt, contact_mass);
@@ -811,6 +829,7 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
   const double contact_gap = params_.contact_reference_gap;
   const auto key_of = [&](std::int32_t c) -> const PairKey& { return contacts.pair[c]; };
   const PackedPair pair(sphere_state_, periodicity_, index, key_of);
+  prefetch_pieces(contacts.pair, static_cast<std::size_t>(first) + kPieceLookahead);
   const Lane reach = pair.radius_first + pair.radius_second + contact_gap;
   const Lane overlap = contact_gap - pair.gap;
   // Most list entries are near misses: their geometry is never needed.

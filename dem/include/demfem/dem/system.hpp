@@ -328,6 +328,7 @@ class DemSystem {
   void bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt,
                  const BondStrength& strength);
   void contact_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt);
+  void prefetch_pieces(const std::vector<PairKey>& pairs, std::size_t first) const;
   double stable_limit() const;
   double stiffness_length(double radius_i, double radius_j, double distance) const;
   double contact_mass(std::size_t i, std::size_t j) const;
