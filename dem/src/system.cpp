@@ -812,8 +812,8 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
 #pragma omp critical(dem_bond_breaks)
         broken_this_step_.push_back(index[t]);
       }
-  deliver_pack(load_sums_.data(), deferred_loads_.data(), deferred_slots_.data(), index, pair, index.active, force, -(g.arm_first * lever + moment),
-               moment - g.arm_second * lever);
+  deliver_pack(load_sums_.data(), deferred_loads_.data(), deferred_slots_.data(), index, pair, index.active, force,
+               -(g.arm_first * lever + moment), moment - g.arm_second * lever);
 }
 
 // One pack of unbonded sphere-sphere contacts (linear model, dem-model.md §1.1, §1.3-§1.4). A contact is
@@ -839,7 +839,8 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
     const std::int32_t c = index[t];
     if (!engaged[t]) {
       if (contacts.active[c]) contacts.active[c] = 0, values.clear_row(c);
-      if (!delivered_directly(pair.first.v[t], pair.second.v[t])) deferred_loads_[deferred_slots_[nb + c]] = PieceLoad{};
+      if (!delivered_directly(pair.first.v[t], pair.second.v[t]))
+        deferred_loads_[deferred_slots_[nb + c]] = PieceLoad{};
       continue;
     }
     any = true;
@@ -863,8 +864,8 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
   const LaneVec lever = g.lever(force);
   index.store(g.motion.normal, values, contacts.normal, engaged);
   index.store(history.shear_force, values, contacts.shear_force, engaged);
-  deliver_pack(load_sums_.data(), deferred_loads_.data(), deferred_slots_.data() + nb, index, pair, engaged, force, -(g.arm_first * lever),
-               -(g.arm_second * lever));
+  deliver_pack(load_sums_.data(), deferred_loads_.data(), deferred_slots_.data() + nb, index, pair, engaged, force,
+               -(g.arm_first * lever), -(g.arm_second * lever));
 }
 
 bool DemSystem::compute_forces(double increment_dt, bool within_step) {

@@ -62,8 +62,8 @@ BondSectionT<T> make_bond_section(const ParallelBondParams& p, const T& min_radi
   b.area = kPi * b.radius * b.radius;
   b.inertia = 0.25 * b.area * b.radius * b.radius;
   b.polar_inertia = 2.0 * b.inertia;
-  // Two reciprocals instead of five divisions: the dividers bound the packed force pass. 1/Ā = 1/(pi R̄^2),
-  // R̄/Ī = 4/(pi R̄^3), R̄/J̄ = 2/(pi R̄^3).
+  // Two reciprocals instead of five divisions, the slowest vector operations of the packed force pass:
+  // 1/Ā = 1/(pi R̄^2), R̄/Ī = 4/(pi R̄^3), R̄/J̄ = 2/(pi R̄^3).
   const T inverse_radius = 1.0 / b.radius;
   b.inverse_area = (1.0 / kPi) * inverse_radius * inverse_radius;
   b.bending_stress_factor = 4.0 * b.inverse_area * inverse_radius;
