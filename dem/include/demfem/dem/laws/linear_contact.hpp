@@ -94,10 +94,9 @@ Vec3T<T> linear_contact_step(const LinearContactParams& p, const LinearSpringsT<
     // Without a Coulomb limit (mu = 0, or no normal force) the spring keeps no shear; otherwise the division
     // and root of the cap run only for a pack in which some lane slips, which is rare.
     const T limit = p.friction * normal_force;
-    const auto limited = limit > 0.0;
-    shear = select(limited, shear, Vec3T<T>{});
+    shear = select(limit > 0.0, shear, Vec3T<T>{});
     const T shear2 = norm2(shear);
-    const auto slips = limited && shear2 > limit * limit;
+    const auto slips = shear2 > limit * limit;  // never where the shear was just cleared
     if (lane_any(slips)) shear = select(slips, shear * (limit / lane_sqrt(shear2)), shear);
   }
   h.shear_force = shear;
