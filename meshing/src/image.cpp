@@ -101,11 +101,27 @@ VoxelImage select_solid(const RawVolume& volume, const PhaseSelection& phase) {
   return image;
 }
 
+VoxelImage crop_image(const VoxelImage& image, const Crop& crop) {
+  for (int a = 0; a < 3; ++a)
+    if (crop.origin[a] < 0 || crop.size[a] < 1 || crop.origin[a] > image.dims[a] - crop.size[a])
+      throw InputError(fmt::format("crop origin {} size {} does not lie inside the image of {} voxels", to_string(crop.origin),
+                                   to_string(crop.size), to_string(image.dims)));
+  VoxelImage out = make_image(crop.size, image.voxel_size_m);
+  for (std::int64_t k = 0; k < crop.size[2]; ++k)
+    for (std::int64_t j = 0; j < crop.size[1]; ++j) {
+      const auto from = image.data.begin() + static_cast<std::ptrdiff_t>(
+                                                 image.index(crop.origin[0], crop.origin[1] + j, crop.origin[2] + k));
+      std::copy(from, from + crop.size[0], out.data.begin() + static_cast<std::ptrdiff_t>(out.index(0, j, k)));
+    }
+  return out;
+}
+
 VoxelImage read_image(const std::string& path, const ReadOptions& options) {
   const RawVolume volume = read_volume(path, options.dims);
   VoxelImage image;
   try {
     image = select_solid(volume, options.phase);
+    if (options.crop) image = crop_image(image, *options.crop);
   } catch (const InputError& e) {
     throw InputError(fmt::format("{}: {}", path, e.what()));
   }

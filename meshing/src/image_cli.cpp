@@ -15,6 +15,10 @@ ReadOptions ImageArgs::options() const {
   }
   options.phase.solid_values = solid_values;
   if (threshold >= 0) options.phase.threshold = threshold;
+  if (!crop.empty()) {
+    if (crop.size() != 6) throw InputError("--crop needs six values X0 Y0 Z0 NX NY NZ");
+    options.crop = Crop{{crop[0], crop[1], crop[2]}, {crop[3], crop[4], crop[5]}};
+  }
   return options;
 }
 
@@ -32,6 +36,8 @@ void add_image_options(CLI::App* cmd, ImageArgs& args) {
   cmd->add_option("--threshold", args.threshold, "stored values >= T are solid")->check(CLI::NonNegativeNumber);
   cmd->add_option("--voxel-size", args.voxel_size_m, "physical voxel edge [m] (overrides the file)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--crop", args.crop, "use only the box of voxels X0 Y0 Z0 NX NY NZ (origin and size) of the image")
+      ->expected(6);
 }
 
 }  // namespace demfem::meshing

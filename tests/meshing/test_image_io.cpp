@@ -211,24 +211,42 @@ TEST_F(ImageIo, RawRoundTrip) {
   const VoxelImage image = random_binary_image({7, 5, 3}, 1);
   write_raw(file("a.raw"), image);
   EXPECT_EQ(fs::file_size(file("a.raw")), 105u);
-  const VoxelImage back = read_image(file("a.raw"), {Dims{7, 5, 3}, {}, false});
+  const VoxelImage back = read_image(file("a.raw"), {Dims{7, 5, 3}, {}, false, {}});
   EXPECT_EQ(back.dims, image.dims);
   EXPECT_EQ(back.data, image.data);
   EXPECT_EQ(back.voxel_size_m, 0.0);
   EXPECT_DOUBLE_EQ(back.porosity(), image.porosity());
 }
 
+TEST_F(ImageIo, CropKeepsTheVoxelsOfItsBox) {
+  const VoxelImage image = random_binary_image({7, 5, 4}, 3);
+  write_raw(file("a.raw"), image);
+  ReadOptions options{Dims{7, 5, 4}, {}, true, Crop{{2, 1, 1}, {4, 3, 2}}};
+  const VoxelImage crop = read_image(file("a.raw"), options);
+  ASSERT_EQ(crop.dims, (Dims{4, 3, 2}));
+  for (std::int64_t k = 0; k < 2; ++k)
+    for (std::int64_t j = 0; j < 3; ++j)
+      for (std::int64_t i = 0; i < 4; ++i) EXPECT_EQ(crop.solid(i, j, k), image.solid(i + 2, j + 1, k + 1));
+  EXPECT_EQ(crop_image(image, {{0, 0, 0}, image.dims}).data, image.data);
+  EXPECT_INPUT_ERROR(crop_image(image, {{4, 0, 0}, {4, 1, 1}}), "does not lie inside the image of 7 x 5 x 4 voxels");
+  EXPECT_INPUT_ERROR(crop_image(image, {{0, 0, -1}, {1, 1, 1}}), "crop origin 0 x 0 x -1");
+  EXPECT_INPUT_ERROR(crop_image(image, {{0, 0, 0}, {1, 0, 1}}), "does not lie inside");
+  // The message names the file; a crop without solid is an image without solid.
+  options.crop = Crop{{6, 4, 3}, {2, 1, 1}};
+  EXPECT_INPUT_ERROR(read_image(file("a.raw"), options), file("a.raw") + ": crop origin");
+}
+
 TEST_F(ImageIo, RawNeedsDimsOfTheRightSize) {
   write_file(file("a.raw"), Bytes(60, 1));
   EXPECT_INPUT_ERROR(read_image(file("a.raw"), {}), "needs --dims");
-  EXPECT_INPUT_ERROR(read_image(file("a.raw"), {Dims{4, 4, 4}, {}, false}),
+  EXPECT_INPUT_ERROR(read_image(file("a.raw"), {Dims{4, 4, 4}, {}, false, {}}),
                      file("a.raw") + " has 60 bytes, expected nx*ny*nz = 64 for dims 4 x 4 x 4");
-  EXPECT_INPUT_ERROR(read_image(file("a.raw"), {Dims{3, 4, 4}, {}, false}), "has 60 bytes, expected nx*ny*nz = 48");
-  EXPECT_INPUT_ERROR(read_image(file("a.raw"), {Dims{6, 5, 0}, {}, false}), "must all be positive");
+  EXPECT_INPUT_ERROR(read_image(file("a.raw"), {Dims{3, 4, 4}, {}, false, {}}), "has 60 bytes, expected nx*ny*nz = 48");
+  EXPECT_INPUT_ERROR(read_image(file("a.raw"), {Dims{6, 5, 0}, {}, false, {}}), "must all be positive");
 }
 
 TEST_F(ImageIo, MissingFileAndUnknownFormat) {
-  EXPECT_INPUT_ERROR(read_image(file("nothing.raw"), {Dims{2, 2, 2}, {}, false}), file("nothing.raw") + ": no such");
+  EXPECT_INPUT_ERROR(read_image(file("nothing.raw"), {Dims{2, 2, 2}, {}, false, {}}), file("nothing.raw") + ": no such");
   EXPECT_INPUT_ERROR(read_volume(file("nothing.tif"), {}), "no such");
   EXPECT_INPUT_ERROR(read_tiff(file("nothing.tif")), "cannot open");
   write_file(file("image.png"), Bytes(8, 0));
@@ -375,7 +393,7 @@ TEST_F(ImageIo, TiffFolderOfSlicesInNaturalNameOrder) {
   for (std::size_t k = 0; k < pages.size(); ++k)  // slice_0 .. slice_10: plain name order would be wrong
     write_tiff(folder_ / "slices" / ("slice_" + std::to_string(k) + (k % 2 ? ".TIF" : ".tiff")), {pages[k]}, 4, 3);
   write_file(folder_ / "slices" / "notes.txt", "not a slice");
-  const VoxelImage back = read_image((folder_ / "slices").string(), {Dims{4, 3, 11}, {}, false});
+  const VoxelImage back = read_image((folder_ / "slices").string(), {Dims{4, 3, 11}, {}, false, {}});
   EXPECT_EQ(back.dims, dims);
   EXPECT_EQ(back.data, image.data);
 }
@@ -510,7 +528,7 @@ TEST_F(ImageIo, NpyTruncatedOrBad) {
 
 TEST_F(ImageIo, NonBinaryDataNeedsAPhaseSelection) {
   write_file(file("grey.raw"), Bytes{0, 1, 255, 1, 0, 0, 1, 1});
-  const std::string message = input_error([&] { read_image(file("grey.raw"), {Dims{2, 2, 2}, {}, false}); });
+  const std::string message = input_error([&] { read_image(file("grey.raw"), {Dims{2, 2, 2}, {}, false, {}}); });
   EXPECT_EQ(message, file("grey.raw") +
                          ": image is not binary (values seen: 0, 1, 255); choose the solid phase with --solid or "
                          "--threshold");
@@ -541,13 +559,13 @@ TEST_F(ImageIo, SolidValuesAndThreshold) {
 
 TEST_F(ImageIo, NoSolidIsAnErrorUnlessAllowedAndFullySolidIsValid) {
   write_file(file("empty.raw"), Bytes(8, 0));
-  EXPECT_INPUT_ERROR(read_image(file("empty.raw"), {Dims{2, 2, 2}, {}, false}),
+  EXPECT_INPUT_ERROR(read_image(file("empty.raw"), {Dims{2, 2, 2}, {}, false, {}}),
                      file("empty.raw") + ": image has no solid voxels");
-  EXPECT_EQ(read_image(file("empty.raw"), {Dims{2, 2, 2}, {}, true}).count_solid(), 0u);
+  EXPECT_EQ(read_image(file("empty.raw"), {Dims{2, 2, 2}, {}, true, {}}).count_solid(), 0u);
   write_file(file("labels.raw"), Bytes{0, 2, 2, 0, 0, 2, 0, 0});
-  EXPECT_INPUT_ERROR(read_image(file("labels.raw"), {Dims{2, 2, 2}, {{7}, std::nullopt}, false}), "no solid voxels");
+  EXPECT_INPUT_ERROR(read_image(file("labels.raw"), {Dims{2, 2, 2}, {{7}, std::nullopt}, false, {}}), "no solid voxels");
   write_file(file("full.raw"), Bytes(8, 1));
-  const VoxelImage full = read_image(file("full.raw"), {Dims{2, 2, 2}, {}, false});
+  const VoxelImage full = read_image(file("full.raw"), {Dims{2, 2, 2}, {}, false, {}});
   EXPECT_EQ(full.count_solid(), 8u);
   EXPECT_DOUBLE_EQ(full.porosity(), 0.0);
 }
@@ -557,7 +575,7 @@ TEST_F(ImageIo, NoSolidIsAnErrorUnlessAllowedAndFullySolidIsValid) {
 TEST(ImageIoRocks, BereaPorosityMatchesItsSidecar) {
   const std::string path = std::string(DEMFEM_ROCKS_DIR) + "/berea_icl_200.raw";
   if (!fs::exists(path)) GTEST_SKIP() << path << " is absent";
-  const VoxelImage image = read_image(path, {Dims{200, 200, 200}, {}, false});
+  const VoxelImage image = read_image(path, {Dims{200, 200, 200}, {}, false, {}});
   EXPECT_EQ(image.size(), 8000000u);
   EXPECT_NEAR(image.porosity(), 0.19872, 5e-6);  // "computed.porosity" of berea_icl_200.json
 }

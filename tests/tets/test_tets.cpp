@@ -90,12 +90,44 @@ TEST(TetMesh, SharingOnlyAnEdgeDoesNotConnect) {
   EXPECT_THROW(finalize_mesh(mesh), InputError);  // neither piece alone spans z = 0..2
 }
 
-TEST(TetMesh, DegenerateTetIsAnInputError) {
+TEST(TetMesh, FlatTetOnTheBoundaryIsRemoved) {
+  // Four coplanar points on the bottom face, one of its faces shared with the cube (as the snap onto a box
+  // plane leaves a sliver there): removing it leaves the cube, conforming and of the same volume.
   TetMesh mesh;
   add_unit_cube(mesh, {0, 0, 0});
-  mesh.vertices.push_back({0.5, 0.5, 0.0});
-  mesh.tets.push_back({0, 1, 2, mesh.vertices.size() - 1});  // four coplanar points
-  EXPECT_THROW(finalize_mesh(mesh), InputError);
+  mesh.tets.push_back({testing::vertex_at(mesh, {0, 0, 0}), testing::vertex_at(mesh, {1, 0, 0}),
+                       testing::vertex_at(mesh, {1, 1, 0}), testing::vertex_at(mesh, {0.5, 0.5, 0})});
+  const MeshCleanup cleanup = finalize_mesh(mesh);
+  EXPECT_EQ(cleanup.removed_slivers, 1u);
+  EXPECT_EQ(cleanup.removed_sliver_volume, 0.0);
+  EXPECT_EQ(mesh.tets.size(), 6u);
+  EXPECT_EQ(mesh.boundary.size(), 12u);
+  EXPECT_NEAR(mesh_quality(mesh).volume, 1.0, 1e-12);
+  EXPECT_GT(mesh_quality(mesh).min_shape_quality, 0.1);
+}
+
+TEST(TetMesh, FlatTetInsideTheSolidIsAnInputError) {
+  // The classic sliver: the square ABCD at z = 1 split along one diagonal by the tets above (apex P) and along
+  // the other by those below (apex Q); the flat tet ABCD between them shares all four faces.
+  TetMesh mesh;
+  mesh.vertices = {{0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}, {0.5, 0.5, 2}, {0.5, 0.5, 0}};
+  const std::size_t a = 0, b = 1, c = 2, d = 3, p = 4, q = 5;
+  mesh.tets = {{p, a, b, c}, {p, a, c, d}, {q, a, b, d}, {q, b, c, d}, {a, b, c, d}};
+  try {
+    finalize_mesh(mesh);
+    ADD_FAILURE() << "an enclosed flat tet was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("inside the solid is degenerate"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TetMesh, ShapeQualityIsOneForARegularTetAndZeroForAFlatOne) {
+  TetMesh mesh;
+  mesh.vertices = {{1, 1, 1}, {1, -1, -1}, {-1, 1, -1}, {-1, -1, 1}, {0, 0, -1}};
+  mesh.tets = {{0, 1, 2, 3}, {1, 2, 4, 3}};
+  EXPECT_NEAR(shape_quality(mesh, 0), 1.0, 1e-12);
+  mesh.vertices[3] = {0.2, 0.3, -1};  // now 1, 2, 3 and 4 lie in z = -1
+  EXPECT_EQ(shape_quality(mesh, 1), 0.0);
 }
 
 TEST(TetMesh, MshRoundTrip) {
@@ -194,6 +226,29 @@ TEST(ImageMesher, ProtectedContoursKeepTheContactArea) {
   EXPECT_NEAR(report.quality.top_area / static_cast<double>(layer_voxels), 1.0, 0.03);
   EXPECT_NEAR(report.quality.bottom_area / static_cast<double>(layer_voxels), 1.0, 0.03);
   EXPECT_NEAR(report.volume_ratio, 1.0, 0.02);
+}
+
+// A crop of the shipped tight sandstone (Pang 1_12) where Mesh_3's protecting balls of two box-face contours
+// leave a flat tet at a box edge (issue 13: found by bench/mesh/mesh_crops.py, crop 30): the sliver goes, the
+// rest is a usable mesh with flat loaded faces.
+TEST(ImageMesher, SliverAtABoxEdgeIsRemoved) {
+  ReadOptions read;
+  read.dims = Dims{100, 100, 100};
+  read.crop = Crop{{44, 31, 29}, {56, 56, 56}};
+  const VoxelImage image = read_image(std::string(DEMFEM_CASES_DIR) + "/rocks/sandstone_pang_1_12_100.raw", read);
+  ImageMeshOptions o;
+  o.facet_size = 6.0, o.facet_distance = 1.0, o.cell_size = 8.0;  // the rock cases' sizes
+  ImageMeshReport report;
+  const TetMesh mesh = mesh_image(image, o, &report);
+  EXPECT_GE(report.cleanup.removed_slivers, 1u);
+  EXPECT_LT(report.cleanup.removed_sliver_volume, 1e-6);
+  EXPECT_GT(report.quality.min_shape_quality, 1e-3);
+  EXPECT_EQ(report.attempts, 1u);
+  EXPECT_NEAR(report.volume_ratio, 1.0, 0.05);
+  for (const auto& tri : mesh.boundary) {
+    if (tri.id != kBoundaryBottom && tri.id != kBoundaryTop) continue;
+    for (std::size_t v : tri.vertices) EXPECT_EQ(mesh.vertices[v][2], tri.id == kBoundaryTop ? 56.0 : 0.0);
+  }
 }
 
 TEST(ImageMesher, RejectsBadInput) {

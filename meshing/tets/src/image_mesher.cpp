@@ -21,6 +21,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <map>
 #include <unordered_map>
 #include <vector>
@@ -47,6 +48,7 @@ constexpr int kLabelPore = 0;
 constexpr int kLabelSolid = 1;
 constexpr int kLabelOutsideBox = 2;  // a label of its own: box faces are patch (1,2), pores (0,1)
 constexpr double kIso = 0.5;         // solid where the interpolated indicator is >= 1/2
+constexpr unsigned kMeshAttempts = 3;  // seeds tried before a mesh failure is reported
 
 // Solid indicator at voxel centres, optionally Gaussian-smoothed (separable, edge-clamped).
 struct IndicatorField {
@@ -298,6 +300,8 @@ nlohmann::json to_json(const ImageMeshReport& r) {
   return {{"cleanup", to_json(r.cleanup)},
           {"quality", to_json(r.quality)},
           {"protected_polylines", r.protected_polylines},
+          {"seed", r.seed},
+          {"attempts", r.attempts},
           {"voxel_volume", r.voxel_volume},
           {"volume_ratio", r.volume_ratio},
           {"refine_s", r.refine_s},
@@ -309,25 +313,19 @@ nlohmann::json to_json(const ImageMeshReport& r) {
 
 std::string cgal_version() { return CGAL_VERSION_STR; }
 
-TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, ImageMeshReport* report_out) {
-  check_options(options);
-  if (image.size() == 0 || image.data.size() != image.size()) throw InputError("mesh: image data does not match its dimensions");
-  const std::size_t solid = image.count_solid();
-  if (solid == 0) throw InputError("mesh: the image has no solid voxel");
-  ImageMeshReport report;
-  report.voxel_volume = static_cast<double>(solid);
-  const double t_start = wall_seconds();
+namespace {
 
-  const IndicatorField field = make_field(image, options.smoothing_sigma);
-  const double nx = static_cast<double>(image.nx()), ny = static_cast<double>(image.ny()), nz = static_cast<double>(image.nz());
+/// One Mesh_3 run with the random generator seeded by `seed`, exported and finalized (timings into report).
+TetMesh mesh_once(const IndicatorField& field, const ImageMeshOptions& options, unsigned seed, ImageMeshReport& report) {
+  const double nx = static_cast<double>(field.n[0]), ny = static_cast<double>(field.n[1]), nz = static_cast<double>(field.n[2]);
   const auto label = [&field, nx, ny, nz](const Point& p) -> int {
     const double x = p.x(), y = p.y(), z = p.z();
     if (x < 0 || y < 0 || z < 0 || x > nx || y > ny || z > nz) return kLabelOutsideBox;
     return field.interpolate(x, y, z) >= kIso ? kLabelSolid : kLabelPore;
   };
   // Same seed, same mesh: the domain's ray shooting and the optimisers draw from these.
-  CGAL::Random domain_random(options.seed);
-  CGAL::get_default_random() = CGAL::Random(options.seed);
+  CGAL::Random domain_random(seed);
+  CGAL::get_default_random() = CGAL::Random(seed);
   const CGAL::Bbox_3 bbox(-1, -1, -1, nx + 1, ny + 1, nz + 1);
   Domain domain(LabelDomain::Fct(label), bbox, 1e-6, [](int l) { return l != kLabelSolid; }, &domain_random);
 
@@ -348,19 +346,19 @@ TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, Ima
   Complex c3t3 = options.protect_box_features
                      ? CGAL::make_mesh_3<Complex>(domain, criteria, params::features(domain), params::no_perturb(), params::no_exude())
                      : CGAL::make_mesh_3<Complex>(domain, criteria, params::no_features(), params::no_perturb(), params::no_exude());
-  report.refine_s = wall_seconds() - t;
+  report.refine_s += wall_seconds() - t;
   // Raw Mesh_3 slivers reach 0.1 deg; perturb + exude with a 5 deg bound is cheap and a bound is
   // essential (sliver_bound 0 runs to the time limit) (fem-meshing.md §1 note 3).
   if (options.perturb) {
     t = wall_seconds();
     CGAL::perturb_mesh_3(c3t3, domain, params::sliver_bound = options.sliver_bound_deg,
                          params::time_limit = options.optimiser_time_limit_s);
-    report.perturb_s = wall_seconds() - t;
+    report.perturb_s += wall_seconds() - t;
   }
   if (options.exude) {
     t = wall_seconds();
     CGAL::exude_mesh_3(c3t3, params::sliver_bound = options.sliver_bound_deg, params::time_limit = options.optimiser_time_limit_s);
-    report.exude_s = wall_seconds() - t;
+    report.exude_s += wall_seconds() - t;
   }
 
   // Own export (fem-meshing.md §2: deal.II's converter drops boundary data and copies unused
@@ -387,9 +385,44 @@ TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, Ima
   FinalizeOptions finalize;
   finalize.plane_tolerance = options.plane_tolerance;
   report.cleanup = finalize_mesh(mesh, finalize);
+  report.export_s += wall_seconds() - t;
+  return mesh;
+}
+
+}  // namespace
+
+TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, ImageMeshReport* report_out) {
+  check_options(options);
+  if (image.size() == 0 || image.data.size() != image.size()) throw InputError("mesh: image data does not match its dimensions");
+  const std::size_t solid = image.count_solid();
+  if (solid == 0) throw InputError("mesh: the image has no solid voxel");
+  ImageMeshReport report;
+  report.voxel_volume = static_cast<double>(solid);
+  const double t_start = wall_seconds();
+  const IndicatorField field = make_field(image, options.smoothing_sigma);
+
+  // The image is valid here, so a mesh the FEM cannot use is the mesher's failure, not the user's (exit 3).
+  // A flat tet enclosed by others (finalize_mesh removes those on the boundary) depends on where the
+  // refinement happened to put its points: the next seeds mesh the same solid with other points.
+  TetMesh mesh;
+  std::string failure;
+  for (unsigned attempt = 0; attempt < kMeshAttempts; ++attempt) {
+    report.seed = options.seed + attempt;
+    report.attempts = attempt + 1;
+    try {
+      mesh = mesh_once(field, options, report.seed, report);
+      failure.clear();
+      break;
+    } catch (const InputError& e) {
+      failure = e.what();
+      std::cerr << fmt::format("mesh: seed {}: {}; meshing again with seed {}\n", report.seed, failure, report.seed + 1);
+    }
+  }
+  if (!failure.empty())
+    throw RunError(fmt::format("{} (with each of the {} seeds {}..{}; a smaller facet_size usually helps)", failure,
+                               kMeshAttempts, options.seed, options.seed + kMeshAttempts - 1));
   report.quality = mesh_quality(mesh);
   report.volume_ratio = report.quality.volume / report.voxel_volume;
-  report.export_s = wall_seconds() - t;
   report.wall_s = wall_seconds() - t_start;
   if (report_out) *report_out = report;
   return mesh;

@@ -208,7 +208,50 @@ void order_tets_along_z_curve(TetMesh& mesh) {
   mesh.tets = std::move(ordered);
 }
 
+// Nearly flat tets on the boundary: Mesh_3 leaves one where protecting balls of the box-face contours meet
+// at a box edge (four feature points coplanar to round-off), and the snap onto the box planes flattens a tet
+// whose four vertices lie on one plane. Such a tet has no volume and makes the stiffness matrix singular.
+// One with a face on the boundary is removed: its faces shared with other tets become boundary faces, so the
+// mesh stays conforming and loses a notch of no volume. Removal can expose another one; it repeats until
+// none is left with a boundary face. One enclosed by other tets cannot go (it would leave a crack) and is
+// left for the orientation check to refuse.
+void remove_boundary_slivers(TetMesh& mesh, double sliver_quality, MeshCleanup& cleanup) {
+  for (;;) {
+    const auto neighbour = face_neighbours(mesh);
+    std::vector<char> remove(mesh.tets.size(), 0);
+    bool any = false;
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+      if (shape_quality(mesh, t) > sliver_quality) continue;
+      const auto& n = neighbour[t];
+      if (n[0] != kNone && n[1] != kNone && n[2] != kNone && n[3] != kNone) continue;
+      remove[t] = 1;
+      any = true;
+      ++cleanup.removed_slivers;
+      cleanup.removed_sliver_volume += std::abs(signed_volume(mesh, t));
+    }
+    if (!any) return;
+    std::size_t kept = 0;
+    for (std::size_t t = 0; t < mesh.tets.size(); ++t)
+      if (!remove[t]) mesh.tets[kept++] = mesh.tets[t];
+    mesh.tets.resize(kept);
+    if (mesh.tets.empty()) throw InputError("mesh: every tetrahedron is degenerate");
+  }
+}
+
 }  // namespace
+
+double shape_quality(const TetMesh& mesh, std::size_t t) {
+  const auto& c = mesh.tets[t];
+  double edges2 = 0;
+  for (int a = 0; a < 4; ++a)
+    for (int b = a + 1; b < 4; ++b) {
+      const Vec3 e = sub(mesh.vertices[c[a]], mesh.vertices[c[b]]);
+      edges2 += dot(e, e);
+    }
+  const double rms = std::sqrt(edges2 / 6.0);
+  if (!(rms > 0)) return 0.0;
+  return 6.0 * std::sqrt(2.0) * std::abs(signed_volume(mesh, t)) / (rms * rms * rms);
+}
 
 MeshCleanup finalize_mesh(TetMesh& mesh, const FinalizeOptions& options) {
   MeshCleanup cleanup;
@@ -235,15 +278,16 @@ MeshCleanup finalize_mesh(TetMesh& mesh, const FinalizeOptions& options) {
     cleanup.snapped_vertices += snapped;
   }
 
+  remove_boundary_slivers(mesh, options.sliver_quality, cleanup);
+
   // Orientation: deal.II 9.4 accepts inverted tets silently and then solves garbage
-  // (fem-meshing.md §2 "Orientation"), so fix it here and refuse degenerate tets.
-  const double h = std::max({mesh.box.extent(0), mesh.box.extent(1), mesh.box.extent(2)});
-  const double degenerate_volume = 1e-14 * h * h * h;
+  // (fem-meshing.md §2 "Orientation"), so fix it here; a flat tet left inside the solid is refused.
   for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
-    const double vol = signed_volume(mesh, t);
-    if (std::abs(vol) <= degenerate_volume)
-      throw InputError(fmt::format("mesh: tetrahedron {} is degenerate (volume {:.3g})", t, vol));
-    if (vol < 0) {
+    const double quality = shape_quality(mesh, t);
+    if (!(quality > options.sliver_quality))
+      throw InputError(fmt::format("mesh: tetrahedron {} inside the solid is degenerate (volume {:.3g}, shape quality {:.3g})",
+                                   t, signed_volume(mesh, t), quality));
+    if (signed_volume(mesh, t) < 0) {
       std::swap(mesh.tets[t][2], mesh.tets[t][3]);
       ++cleanup.flipped_tets;
     }
@@ -316,6 +360,7 @@ MeshCleanup finalize_mesh(TetMesh& mesh, const FinalizeOptions& options) {
 
 nlohmann::json to_json(const MeshCleanup& c) {
   return {{"flipped_tets", c.flipped_tets},         {"snapped_vertices", c.snapped_vertices},
+          {"removed_slivers", c.removed_slivers},   {"removed_sliver_volume", c.removed_sliver_volume},
           {"removed_unused_vertices", c.removed_unused_vertices}, {"components", c.components},
           {"removed_components", c.removed_components}, {"removed_tets", c.removed_tets},
           {"removed_volume", c.removed_volume}};
@@ -350,6 +395,7 @@ MeshQuality mesh_quality(const TetMesh& mesh) {
         q.max_dihedral_deg = std::max(q.max_dihedral_deg, angle);
       }
     q.min_dihedral_deg = std::min(q.min_dihedral_deg, tet_min);
+    q.min_shape_quality = std::min(q.min_shape_quality, shape_quality(mesh, t));
     q.tets_below_5deg += tet_min < 5.0;
     const double vol = signed_volume(mesh, t);
     q.volume += vol;
@@ -370,6 +416,7 @@ nlohmann::json to_json(const MeshQuality& q) {
           {"tets", q.tets},
           {"boundary_triangles", q.boundary_triangles},
           {"min_dihedral_deg", q.min_dihedral_deg},
+          {"min_shape_quality", q.min_shape_quality},
           {"mean_dihedral_deg", q.mean_dihedral_deg},
           {"max_dihedral_deg", q.max_dihedral_deg},
           {"tets_below_5deg", q.tets_below_5deg},

@@ -57,10 +57,21 @@ struct PhaseSelection {
   std::optional<double> threshold;       // --threshold T: value >= T is solid
 };
 
+/// A box of voxels: origin (the first voxel) and size, in voxels of the image it is cut from.
+struct Crop {
+  Dims origin{0, 0, 0};
+  Dims size{0, 0, 0};
+};
+
+/// The voxels of `crop` as an image of their own (voxel (0,0,0) is the crop's origin); InputError naming
+/// the crop and the image's dimensions when the box does not lie inside the image.
+VoxelImage crop_image(const VoxelImage& image, const Crop& crop);
+
 struct ReadOptions {
   std::optional<Dims> dims;              // required for headerless .raw; checked against headers otherwise
   PhaseSelection phase;
   bool allow_no_solid = false;           // an image without solid is an error unless this is set
+  std::optional<Crop> crop;              // applied after the phase selection, before the "no solid" check
 };
 
 /// Reads a volume by extension: .raw (needs dims), .mhd (+ its raw file), .tif/.tiff (multi-page),
@@ -91,7 +102,7 @@ RawVolume read_npy(const std::string& path);
 /// Applies the phase selection; InputError for non-binary data without a selection.
 VoxelImage select_solid(const RawVolume& volume, const PhaseSelection& phase);
 
-/// read_volume + select_solid + the "no solid at all" check (unless allowed).
+/// read_volume + select_solid + crop + the "no solid at all" check (unless allowed).
 VoxelImage read_image(const std::string& path, const ReadOptions& options);
 
 /// Writes path (must end in .mhd) and the raw file next to it (same stem, .raw).

@@ -18,13 +18,14 @@ struct ImageArgs {
   std::vector<int> solid_values;    // --solid V[,V...]
   double threshold = -1;            // --threshold T (negative: unset)
   double voxel_size_m = 0;          // --voxel-size (overrides the file's spacing)
+  std::vector<std::int64_t> crop;   // --crop X0 Y0 Z0 NX NY NZ
 
   ReadOptions options() const;
   /// read_image with these options; InputError on any problem.
   VoxelImage read() const;
 };
 
-/// Adds the positional IMAGE and --dims/--solid/--threshold/--voxel-size to cmd.
+/// Adds the positional IMAGE and --dims/--solid/--threshold/--voxel-size/--crop to cmd.
 void add_image_options(CLI::App* cmd, ImageArgs& args);
 
 }  // namespace demfem::meshing

@@ -38,6 +38,8 @@ struct ImageMeshReport {
   MeshCleanup cleanup;
   MeshQuality quality;
   std::size_t protected_polylines = 0;
+  unsigned seed = 0;             // the seed of the mesh returned
+  unsigned attempts = 0;         // Mesh_3 runs it took (a failed finalize is meshed again with the next seed)
   double voxel_volume = 0;       // solid voxel count (the box is [0,n] in both models)
   double volume_ratio = 0;       // mesh volume / voxel volume
   double refine_s = 0, perturb_s = 0, exude_s = 0, export_s = 0, wall_s = 0;
@@ -50,7 +52,8 @@ nlohmann::json to_json(const ImageMeshReport& report);
 /// box equals the DEM box (fem-meshing.md §1 note 2). The image should be cleaned first
 /// (clean_solid); the mesh is then finalized (finalize_mesh: snapping, orientation, face-connected
 /// component filter, boundary ids). Deterministic for a given seed. InputError for an image
-/// without solid or invalid options; RunError if CGAL produces no usable mesh.
+/// without solid or invalid options; when the finalized mesh is unusable (a flat tet inside the solid)
+/// the next seeds are tried, and RunError reports a mesh that none of them made usable.
 TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, ImageMeshReport* report = nullptr);
 
 /// The CGAL version the mesher was built with (for run metadata).

@@ -62,6 +62,8 @@ std::vector<BoundaryTriangle> classify_boundary(const TetMesh& mesh, double plan
 struct MeshCleanup {
   std::size_t flipped_tets = 0;          // negatively oriented tets whose orientation was fixed
   std::size_t snapped_vertices = 0;      // vertices moved onto a box plane (within the tolerance)
+  std::size_t removed_slivers = 0;       // nearly flat tets with a boundary face, removed (finalize_mesh)
+  double removed_sliver_volume = 0;
   std::size_t removed_unused_vertices = 0;
   std::size_t components = 0;            // face-connected components before filtering
   std::size_t removed_components = 0;    // not touching both loaded planes (issue 4's cleaning rule)
@@ -72,12 +74,18 @@ nlohmann::json to_json(const MeshCleanup& cleanup);
 
 struct FinalizeOptions {
   double plane_tolerance = 1e-3;         // voxel units (fem-meshing.md §2: CGAL is ~4e-5 off)
+  /// A tet whose shape_quality is at most this is flat: removed when it has a boundary face, refused when not.
+  double sliver_quality = 1e-6;
   bool keep_only_spanning_components = true;
 };
 
+/// 6 sqrt(2) |V| / l_rms^3 of tet t: 1 for a regular tet, 0 for a flat one (l_rms: the root mean square of its
+/// six edge lengths). Scale-free, so one bound serves every mesh size.
+double shape_quality(const TetMesh& mesh, std::size_t t);
+
 /// Makes a raw tet soup usable by the FEM: sets mesh.box (if it is empty, to the bounding box),
-/// snaps vertices within the tolerance onto the box planes, fixes orientation (InputError for a
-/// degenerate tet), drops face-connected components that do not touch both z planes (the same
+/// snaps vertices within the tolerance onto the box planes, removes flat tets that have a boundary
+/// face (sliver_quality), fixes orientation (InputError for a flat tet inside the solid), drops face-connected components that do not touch both z planes (the same
 /// rule as clean_solid; InputError when nothing is left), removes unused vertices and classifies
 /// the boundary. Deterministic: the kept tets are put in Morton order of their centroids (locality for
 /// the FEM, whose DoF numbering follows the cells), the vertices keep their order.
@@ -86,6 +94,7 @@ MeshCleanup finalize_mesh(TetMesh& mesh, const FinalizeOptions& options = {});
 struct MeshQuality {
   std::size_t vertices = 0, tets = 0, boundary_triangles = 0;
   double min_dihedral_deg = 0, mean_dihedral_deg = 0, max_dihedral_deg = 0;
+  double min_shape_quality = 1;  // smallest shape_quality of any tet
   std::size_t tets_below_5deg = 0;
   double volume = 0, min_tet_volume = 0;
   double top_area = 0, bottom_area = 0;  // area of the triangles on the loaded planes
