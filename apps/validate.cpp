@@ -1,5 +1,6 @@
 // validate fcc|bcc|sandstone|all|list: the automatic DEM-FEM comparison (DESIGN.md §6).
-// Exit status: 0 pass, 1 ran but outside tolerance, 2 bad input or usage, 3 run failed.
+// Exit status: 0 pass, 1 ran but outside tolerance, 2 bad input or usage, 3 run failed, 4 ran but not judged (the
+// FEM reference did not converge within the case's budget).
 #include <filesystem>
 #include <fstream>
 #include <iostream>

@@ -4,6 +4,7 @@ add_library(demfem_common
   src/run_info.cpp
   src/vtk_writer.cpp
   src/sphere_csv.cpp
+  src/bond_network.cpp
 )
 target_include_directories(demfem_common PUBLIC include)
 target_link_libraries(demfem_common PUBLIC nlohmann_json::nlohmann_json fmt::fmt)

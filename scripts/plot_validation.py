@@ -2,7 +2,7 @@
 """Validation figures drawn only from the CSV that `validate` writes (DESIGN.md §6):
 displacement_vs_strain.png from displacements.csv (one panel per control point, DEM and FEM, as
 the paper's Figs 18/20/22) and, when section_uz.csv exists, section_uz.png (z-displacement on a
-cross-section, DEM above FEM, as Figs 17/19/21)."""
+cross-section, DEM above FEM, as Figs 17/19/21, and below them DEM - FEM)."""
 import csv
 import json
 import math
@@ -55,6 +55,14 @@ def section_plot(out_dir):
     if not os.path.exists(path):
         return
     rows = read_rows(path)
+    if not rows:
+        # A section plane that holds no solid: say so in place of the figure.
+        fig, ax = plt.subplots(figsize=(5, 1.5))
+        ax.axis("off")
+        ax.text(0.5, 0.5, "the section plane holds no solid voxel (choose [section] in the case)", ha="center", va="center")
+        fig.savefig(os.path.join(out_dir, "section_uz.png"), dpi=120)
+        plt.close(fig)
+        return
     # The section plane is the coordinate that does not vary.
     coords = {a: {r[a] for r in rows} for a in "xyz"}
     normal = min(coords, key=lambda a: len(coords[a]))
@@ -63,7 +71,13 @@ def section_plot(out_dir):
     models = [m for m in ("DEM", "FEM") if any(r["model"] == m for r in rows)]
     values = [float(r["uz"]) for r in rows]
     vmin, vmax = min(values), max(values)
-    fig, axes = plt.subplots(len(models), len(strains), figsize=(3.2 * len(strains), 3.0 * len(models)), squeeze=False)
+    # The last row, DEM - FEM at each point, on a scale symmetric about zero: where the two models part.
+    uz = {(r["model"], float(r["strain"]), r[u_axis], r[v_axis]): float(r["uz"]) for r in rows}
+    difference = {(s, u, v): value - uz[("FEM", s, u, v)] for (m, s, u, v), value in uz.items()
+                  if m == "DEM" and ("FEM", s, u, v) in uz}
+    rows_drawn = len(models) + (1 if difference else 0)
+    span = max([abs(d) for d in difference.values()] or [1.0]) or 1.0
+    fig, axes = plt.subplots(rows_drawn, len(strains), figsize=(3.2 * len(strains), 3.0 * rows_drawn), squeeze=False)
     for i, model in enumerate(models):
         for j, strain in enumerate(strains):
             sel = [r for r in rows if r["model"] == model and float(r["strain"]) == strain]
@@ -74,7 +88,18 @@ def section_plot(out_dir):
             ax.set_title(f"{model}, strain {strain:g}", fontsize=9)
             ax.set_xlabel(u_axis)
             ax.set_ylabel(v_axis)
-    fig.colorbar(sc, ax=axes, shrink=0.8, label="u_z [voxels]")
+    fig.colorbar(sc, ax=axes[: len(models)], shrink=0.8, label="u_z [voxels]")
+    if difference:
+        for j, strain in enumerate(strains):
+            sel = [(u, v, d) for (s, u, v), d in difference.items() if s == strain]
+            ax = axes[len(models)][j]
+            dc = ax.scatter([float(u) for u, _, _ in sel], [float(v) for _, v, _ in sel], c=[d for _, _, d in sel], s=4,
+                            marker="s", cmap="RdBu_r", vmin=-span, vmax=span)
+            ax.set_aspect("equal")
+            ax.set_title(f"DEM - FEM, strain {strain:g}", fontsize=9)
+            ax.set_xlabel(u_axis)
+            ax.set_ylabel(v_axis)
+        fig.colorbar(dc, ax=axes[len(models):], shrink=0.8, label="DEM - FEM u_z [voxels]")
     fig.suptitle(f"z-displacement on the section {normal} = {float(next(iter(coords[normal]))):g}")
     fig.savefig(os.path.join(out_dir, "section_uz.png"), dpi=120)
     plt.close(fig)

@@ -11,6 +11,7 @@
 #include <omp.h>
 #endif
 
+#include "demfem/common/bond_network.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/dem/compression.hpp"
@@ -20,7 +21,7 @@ namespace demfem::dem {
 namespace {
 
 struct DemOptions {
-  std::string spheres, case_file, points, out, restart;
+  std::string spheres, network, case_file, points, out, restart;
   std::vector<std::string> overrides;
   double strain_to = 0;
   std::vector<double> record_strains;
@@ -35,6 +36,7 @@ int run_dem(const DemOptions& o) {
 #endif
   CompressionRequest request;
   request.spheres = read_spheres_csv(o.spheres);
+  if (!o.network.empty()) request.network = read_bond_network_csv(o.network, request.spheres.size());
   if (!o.case_file.empty()) load_case_parameters(request.params, o.case_file);
   apply_overrides(request.params, o.overrides);
   request.target_strain = o.strain_to;
@@ -73,6 +75,9 @@ void add_commands(CLI::App& app, int& exit_code) {
   CLI::App* dem =
       app.add_subcommand("dem", "Bonded-particle DEM: compress a sphere model between walls (DESIGN.md §4)");
   dem->add_option("spheres", options->spheres, "sphere model CSV (x,y,z,r; voxel units)")->required();
+  dem->add_option("--network", options->network,
+                  "the solid's bonds and plate faces for this sphere model (written by demfem spheres --network); "
+                  "needed unless --set bond_rule=surface_gap");
   dem->add_option("--case", options->case_file, "case TOML; DEM parameters come from its [dem] table");
   std::string keys;
   for (const std::string& k : parameter_keys()) keys += (keys.empty() ? "" : ", ") + k;

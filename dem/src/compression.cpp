@@ -22,7 +22,7 @@
 namespace demfem::dem {
 namespace {
 
-constexpr char kDriverMagic[8] = {'D', 'E', 'M', 'C', 'O', 'M', 'P', '2'};
+constexpr char kDriverMagic[8] = {'D', 'E', 'M', 'C', 'O', 'M', 'P', '3'};
 
 /// What a checkpoint must have been written with to continue this run: parameters and loading.
 /// What a checkpoint must have been written with. The spheres enter by a 64-bit FNV-1a hash of their values in
@@ -40,7 +40,14 @@ std::string run_signature(const CompressionRequest& r) {
       std::memcpy(&bits, &v, sizeof bits);
       for (int byte = 0; byte < 8; ++byte) hash = (hash ^ ((bits >> (8 * byte)) & 0xFF)) * 1099511628211ULL;
     }
+  for (const NeckBond& b : r.network.necks)
+    for (const double v : {double(b.i), double(b.j), b.area}) {
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &v, sizeof bits);
+      for (int byte = 0; byte < 8; ++byte) hash = (hash ^ ((bits >> (8 * byte)) & 0xFF)) * 1099511628211ULL;
+    }
   j["sphere_hash"] = hash;
+  j["plate_faces"] = r.network.plates.size();
   j["control_points"] = r.control_points.size();
   return j.dump();
 }
@@ -63,6 +70,13 @@ Extent sphere_extent(const std::vector<Sphere>& spheres) {
     }
   }
   return e;
+}
+
+/// order[k] = row for every k  ->  result[row] = k.
+std::vector<std::int32_t> inverse_permutation(const std::vector<std::int32_t>& order) {
+  std::vector<std::int32_t> inverse(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) inverse[static_cast<std::size_t>(order[k])] = static_cast<std::int32_t>(k);
+  return inverse;
 }
 
 /// Contact point of a pair: the middle of the gap on the line of centres (dem-model.md §1.1).
@@ -218,13 +232,42 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
     }
   height_ = box.upper.z - box.lower.z;
   area_ = (box.upper.x - box.lower.x) * (box.upper.y - box.lower.y);
-  system_->bond_initial_contacts();
+  if (engine.bond_rule == BondRule::kSolidNeck) {
+    if (request_.network.empty())
+      throw InputError(
+          "bond_rule = solid_neck needs the bond network of the solid the spheres were made from (demfem spheres "
+          "--network N.csv, then demfem dem --network N.csv), or bond_rule = surface_gap for the paper's pi min(R)^2 bonds");
+    request_.network.validate(request_.spheres.size(), "bond network");
+    // The network names input rows; the engine numbers the spheres in spatial_order.
+    const std::vector<std::int32_t> engine_of = inverse_permutation(sphere_rows_);
+    std::vector<NeckBond> necks;
+    for (const NeckBond& b : request_.network.necks)
+      necks.push_back({engine_of[static_cast<std::size_t>(b.i)], engine_of[static_cast<std::size_t>(b.j)], b.area, b.centroid});
+    system_->bond_necks(necks);
+    for (const PlateFace& face : request_.network.plates)
+      system_->add_plate_face(face.face == LoadedFace::kBottom ? bottom_wall_ : top_wall_,
+                              static_cast<std::size_t>(engine_of[static_cast<std::size_t>(face.sphere)]), face.area,
+                              {face.centroid[0], face.centroid[1], face.face == LoadedFace::kBottom ? bottom : top});
+  } else {
+    system_->bond_initial_contacts();
+  }
   initial_bonds_ = BondGraph(*system_);
   clamp_plate_spheres(bottom, top);
   system_->initialize();
 
   top_wall_start_ = top;
-  for (const Vec3& p : request_.control_points) carriers_.push_back(carrier_sphere(request_.spheres, p));
+  if (request_.control_point_carriers.empty()) {
+    for (const Vec3& p : request_.control_points) carriers_.push_back(carrier_sphere(request_.spheres, p));
+  } else {
+    if (request_.control_point_carriers.size() != request_.control_points.size())
+      throw InputError("control_point_carriers must name a sphere for every control point");
+    const std::vector<std::int32_t> engine_of = inverse_permutation(sphere_rows_);
+    for (const std::int32_t row : request_.control_point_carriers) {
+      if (row < 0 || static_cast<std::size_t>(row) >= engine_of.size())
+        throw InputError(fmt::format("control point carrier {} is not a sphere of the {}", row, engine_of.size()));
+      carriers_.push_back(static_cast<std::size_t>(engine_of[static_cast<std::size_t>(row)]));
+    }
+  }
 
   // Loading rate (DESIGN.md §4): the target strain is reached after loading_transit_times P-wave transit
   // times of the sample, c = sqrt(E / rho) with E the stiffest modulus set (bond + its linear group, or the
@@ -269,9 +312,18 @@ CompressionRun::~CompressionRun() = default;
 void CompressionRun::clamp_plate_spheres(double bottom, double top) {
   if (request_.params.compression.plates != Plates::kClamped) return;
   const double reach = request_.params.engine.contact_reference_gap + 1e-9 * height_;
+  // Under the solid-neck rule a plate holds the spheres whose part of the solid reaches it (the plate faces).
+  const bool faces = request_.params.engine.bond_rule == BondRule::kSolidNeck;
+  std::vector<std::uint8_t> face_of(request_.spheres.size(), 0);  // bit 0 bottom, bit 1 top, by engine number
+  if (faces) {
+    const std::vector<std::int32_t> engine_of = inverse_permutation(sphere_rows_);
+    for (const PlateFace& f : request_.network.plates)
+      face_of[static_cast<std::size_t>(engine_of[static_cast<std::size_t>(f.sphere)])] |= f.face == LoadedFace::kBottom ? 1 : 2;
+  }
   for (std::size_t k = 0; k < request_.spheres.size(); ++k) {
     const Sphere& s = request_.spheres[k];
-    const bool on_bottom = s.z - s.r - bottom <= reach, on_top = top - (s.z + s.r) <= reach;
+    const bool on_bottom = faces ? (face_of[k] & 1) != 0 : s.z - s.r - bottom <= reach;
+    const bool on_top = faces ? (face_of[k] & 2) != 0 : top - (s.z + s.r) <= reach;
     if (on_bottom && on_top) throw InputError(fmt::format("clamped plates: sphere {} touches both plates", k));
     if (on_bottom) bottom_plate_spheres_.push_back(static_cast<std::int32_t>(k));
     if (on_top) top_plate_spheres_.push_back(static_cast<std::int32_t>(k));
@@ -346,7 +398,7 @@ void CompressionRun::record_row() {
   row.strain = strain();
   row.top_force_z = plate_force_z(top_wall_, top_plate_spheres_);
   row.bottom_force_z = plate_force_z(bottom_wall_, bottom_plate_spheres_);
-  row.stress_zz = 0.5 * (row.top_force_z - row.bottom_force_z) / area_;
+  row.stress_zz = stress_zz();
   row.kinetic_energy = s.kinetic_energy();
   row.elastic_energy = s.elastic_energy();
   if (!std::isfinite(row.kinetic_energy) || !std::isfinite(row.stress_zz))
@@ -357,6 +409,48 @@ void CompressionRun::record_row() {
   row.contacts = static_cast<std::int64_t>(counts.contacts);
   row.pore_closing_contacts = pore_closing_contacts_;
   rows_.push_back(row);
+}
+
+double CompressionRun::stress_zz() const {
+  return 0.5 * (plate_force_z(top_wall_, top_plate_spheres_) - plate_force_z(bottom_wall_, bottom_plate_spheres_)) / area_;
+}
+
+std::pair<double, double> CompressionRun::equilibrium_measures() const {
+  const double top = plate_force_z(top_wall_, top_plate_spheres_), bottom = plate_force_z(bottom_wall_, bottom_plate_spheres_);
+  const double largest = std::max(std::abs(top), std::abs(bottom));
+  const double elastic = system_->elastic_energy();
+  return {largest > 0 ? std::abs(top + bottom) / largest : 0.0, elastic > 0 ? system_->kinetic_energy() / elastic : 0.0};
+}
+
+double CompressionRun::hold_check(bool window_end) {
+  const Particles& p = system_->particles();
+  const std::size_t n = p.size();
+  if (hold_low_z_.size() != n) {
+    hold_low_z_.resize(n), hold_high_z_.resize(n);
+    for (std::size_t k = 0; k < n; ++k) hold_low_z_[k] = hold_high_z_[k] = p.position[k].z;
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    hold_low_z_[k] = std::min(hold_low_z_[k], p.position[k].z);
+    hold_high_z_[k] = std::max(hold_high_z_[k], p.position[k].z);
+  }
+  if (!window_end) return -1.0;
+  double spread2 = 0, displacement2 = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double spread = hold_high_z_[k] - hold_low_z_[k], u = p.position[k].z - p.initial_position[k].z;
+    spread2 += spread * spread, displacement2 += u * u;
+    hold_low_z_[k] = hold_high_z_[k] = p.position[k].z;
+  }
+  return displacement2 > 0 ? std::sqrt(spread2 / displacement2) : 0.0;
+}
+
+void CompressionRun::record_state(double target, std::int64_t hold_steps, bool converged, double motion) {
+  update_control_displacements(current_displacements_);
+  for (std::size_t k = 0; k < current_displacements_.size(); ++k)
+    point_records_.push_back({static_cast<std::int32_t>(k), target, current_displacements_[k]});
+  const auto [imbalance, index] = equilibrium_measures();
+  record_states_.push_back({target, system_->step_count(), hold_steps, converged, index, imbalance, motion, stress_zz()});
+  if (!request_.out_dir.empty()) write_frame(target);
+  ++next_record_;
 }
 
 void CompressionRun::record_strain_crossings(double previous_strain) {
@@ -372,6 +466,8 @@ void CompressionRun::record_strain_crossings(double previous_strain) {
     for (std::size_t k = 0; k < now.size(); ++k)
       point_records_.push_back(
           {static_cast<std::int32_t>(k), target, previous_displacements[k] + w * (now[k] - previous_displacements[k])});
+    const auto [imbalance, index] = equilibrium_measures();
+    record_states_.push_back({target, system_->step_count(), 0, true, index, imbalance, 0.0, stress_zz()});
     if (!request_.out_dir.empty()) write_frame(target);
     ++next_record_;
   }
@@ -381,15 +477,67 @@ bool CompressionRun::run(std::int64_t max_steps) {
   const double start = wall_seconds();
   if (last_progress_ == 0.0) last_progress_ = start;
   Wall& top = system_->walls()[top_wall_];
+  const CompressionParams& loading = request_.params.compression;
+  const double dt = system_->time_step();
+  // While the plate holds, the spheres' z range is widened every few steps, and at the end of every window of
+  // half a transit time (at least four checks) the hold ends if the sample is at rest (CompressionParams).
+  constexpr std::int64_t kHoldCheckSteps = 16;
+  const std::int64_t hold_window =
+      kHoldCheckSteps * std::max<std::int64_t>(4, std::llround(0.5 * transit_time_ / dt / kHoldCheckSteps));
+  const auto hold_limit = static_cast<std::int64_t>(std::ceil(loading.hold_transit_times * transit_time_ / dt));
   for (std::int64_t done = 0; !finished_ && (max_steps < 0 || done < max_steps); ++done) {
-    const double t_mid = system_->time() + 0.5 * system_->time_step();
-    top.velocity = {0, 0, -loading_velocity_ * std::min(1.0, t_mid / ramp_time_)};
+    const double t_mid = system_->time() + 0.5 * dt;
+    double speed = holding_ ? 0.0 : loading_velocity_ * std::min(1.0, t_mid / ramp_time_);
+    bool arriving = false;
+    if (loading.record_hold && !holding_) {
+      // The plate stops exactly at the next record strain.
+      const double remaining = (record_strains_[next_record_] - strain()) * height_;
+      if (speed * dt >= remaining) speed = std::max(0.0, remaining) / dt, arriving = true;
+    }
+    top.velocity = {0, 0, -speed};
     for (std::int32_t k : top_plate_spheres_) system_->prescribe_velocity(k, top.velocity);
     const double previous_strain = strain();
-    update_control_displacements(previous_displacements_);
+    if (!loading.record_hold) update_control_displacements(previous_displacements_);
     system_->step();
-    record_strain_crossings(previous_strain);
-    finished_ = strain() >= request_.target_strain;
+    if (!loading.record_hold) {
+      record_strain_crossings(previous_strain);
+      finished_ = strain() >= request_.target_strain;
+    } else if (arriving) {
+      holding_ = true;
+      hold_start_step_ = system_->step_count();
+      hold_low_z_.clear();
+      hold_kinetic_ = hold_previous_motion_ = 0.0;
+    } else if (holding_) {
+      const std::int64_t held = system_->step_count() - hold_start_step_;
+      // Kinetic damping (dynamic relaxation): the motion is stopped at every peak of the kinetic energy, where
+      // the sample passes its equilibrium, so the hold reaches it in a few oscillations of its slowest mode
+      // instead of waiting for the contact dashpots to damp it (measured on a 100^3 Berea crop: 2.2 against
+      // 4-18 thousand steps a hold). Only the path to equilibrium changes, not the equilibrium recorded.
+      const double kinetic = system_->kinetic_energy();
+      if (kinetic < hold_kinetic_) {
+        system_->stop_motion();
+        hold_kinetic_ = 0.0;
+      } else {
+        hold_kinetic_ = kinetic;
+      }
+      if (held % kHoldCheckSteps == 0) {
+        const double motion = hold_check(held % hold_window == 0);
+        if (motion >= 0) {
+          // The motion still to come, if it keeps shrinking by the ratio q of the last two windows: a sum of
+          // motion q^k, motion / (1 - q). Small motion in one window alone can be a slow mode creeping.
+          const double q = hold_previous_motion_ > 0 ? motion / hold_previous_motion_ : 1.0;
+          const double remaining = q < 1.0 ? motion / (1.0 - q) : std::numeric_limits<double>::infinity();
+          hold_previous_motion_ = motion;
+          const double tol = loading.hold_tolerance;
+          const bool converged = remaining <= tol && equilibrium_measures().first <= tol;
+          if (converged || held >= hold_limit) {
+            record_state(record_strains_[next_record_], held, converged, std::min(remaining, 1e300));
+            holding_ = false;
+            finished_ = next_record_ >= record_strains_.size();
+          }
+        }
+      }
+    }
     if (finished_ || system_->step_count() % row_interval_ == 0) record_row();
     if (request_.progress && (system_->step_count() & 63) == 0) {
       const double now = wall_seconds();
@@ -414,18 +562,19 @@ void CompressionRun::write_frame(double strain_label) {
   vtk::PolyData data;
   // Points in the engine's order; sphere_row names each sphere's row in the input sphere model.
   vtk::Array radius{"radius", 1, {}}, displacement{"displacement", 3, {}}, velocity{"velocity", 3, {}},
-      row{"sphere_row", 1, {}};
+      rotation{"rotation", 3, {}}, row{"sphere_row", 1, {}};
   for (std::size_t k = 0; k < p.size(); ++k) {
     const Vec3 u = p.position[k] - p.initial_position[k];
     for (int a = 0; a < 3; ++a) {
       data.points.push_back(p.position[k][a]);
       displacement.values.push_back(u[a]);
       velocity.values.push_back(p.velocity[k][a]);
+      rotation.values.push_back(p.rotation[k][a]);
     }
     radius.values.push_back(p.radius[k]);
     row.values.push_back(sphere_rows_[k]);
   }
-  data.point_data = {radius, displacement, velocity, row};
+  data.point_data = {radius, displacement, velocity, rotation, row};
   // Bonds as lines (PFC pb_state code and the parallel bond's force |F̄_n n + F̄_s|, zero once broken); bonds
   // across a periodic boundary are not drawn.
   vtk::Array state{"bond_state", 1, {}}, force{"bond_force", 1, {}}, normal{"bond_normal_force", 1, {}},
@@ -464,6 +613,13 @@ void CompressionRun::save_checkpoint(const std::string& path) const {
       binary::write_string(out, name);
     }
     binary::write_value(out, next_record_);
+    binary::write_vector(out, record_states_);
+    binary::write_value(out, static_cast<std::uint8_t>(holding_));
+    binary::write_value(out, hold_start_step_);
+    binary::write_value(out, hold_kinetic_);
+    binary::write_value(out, hold_previous_motion_);
+    binary::write_vector(out, hold_low_z_);
+    binary::write_vector(out, hold_high_z_);
     binary::write_vector(out, contacts_seen_);
     write_event(out, first_contact_);
     write_event(out, first_pore_closing_);
@@ -496,6 +652,15 @@ void CompressionRun::restore(const std::string& path) {
       frames_.emplace_back(label, binary::read_string(in));
     }
     binary::read_value(in, next_record_);
+    binary::read_vector(in, record_states_);
+    std::uint8_t holding = 0;
+    binary::read_value(in, holding);
+    holding_ = holding != 0;
+    binary::read_value(in, hold_start_step_);
+    binary::read_value(in, hold_kinetic_);
+    binary::read_value(in, hold_previous_motion_);
+    binary::read_vector(in, hold_low_z_);
+    binary::read_vector(in, hold_high_z_);
     binary::read_vector(in, contacts_seen_);
     first_contact_ = read_event(in);
     first_pore_closing_ = read_event(in);
@@ -536,8 +701,22 @@ nlohmann::json CompressionRun::summary() const {
       std::isnan(loading.modulus_strain_from) ? 0.25 * request_.target_strain : loading.modulus_strain_from;
   const double to = std::isnan(loading.modulus_strain_to) ? 0.75 * request_.target_strain : loading.modulus_strain_to;
   j["modulus"] = {{"strain_from", from}, {"strain_to", to}, {"formula", "(stress2 - stress1) / (strain2 - strain1)"}};
-  j["modulus"]["value"] =
-      finished_ && to <= strain() ? nlohmann::json(two_point_modulus(rows_, from, to)) : nlohmann::json(nullptr);
+  // With held records the stresses come from the equilibrium states at the records (and the unloaded start),
+  // interpolated linearly in strain between them; the rows in between carry the transients of each restart.
+  std::vector<StressStrainRow> equilibria;
+  if (loading.record_hold) {
+    equilibria.push_back(rows_.front());
+    for (const RecordState& r : record_states_) {
+      StressStrainRow row;
+      row.strain = r.strain;
+      row.stress_zz = r.stress_zz;
+      equilibria.push_back(row);
+    }
+  }
+  j["modulus"]["from"] = loading.record_hold ? "held records" : "stress_strain.csv rows";
+  j["modulus"]["value"] = finished_ && to <= strain()
+                              ? nlohmann::json(two_point_modulus(loading.record_hold ? equilibria : rows_, from, to))
+                              : nlohmann::json(nullptr);
   // Quasi-static index: kinetic / elastic energy, worst over the modulus window and at the end. (Early in the
   // run the affine velocity field alone makes it large: KE/E ~ (target/strain)^2 / (3 transit_times^2).)
   double worst = 0;
@@ -547,6 +726,20 @@ nlohmann::json CompressionRun::summary() const {
   const StressStrainRow& last = rows_.back();
   j["quasi_static_index"] = {{"max_in_modulus_window", worst},
                              {"final", last.elastic_energy > 0 ? last.kinetic_energy / last.elastic_energy : 0.0}};
+  // The state behind every recorded strain (CompressionParams::record_hold).
+  nlohmann::json records = nlohmann::json::array();
+  double worst_record = 0;
+  std::size_t unconverged = 0;
+  for (const RecordState& r : record_states_) {
+    records.push_back({{"strain", r.strain}, {"step", r.step}, {"hold_steps", r.hold_steps}, {"converged", r.converged},
+                       {"quasi_static_index", r.quasi_static_index}, {"force_imbalance", r.force_imbalance},
+                       {"motion", r.motion}, {"stress_zz", r.stress_zz}});
+    worst_record = std::max(worst_record, r.quasi_static_index);
+    unconverged += !r.converged;
+  }
+  j["records"] = records;
+  j["quasi_static_index"]["max_at_records"] = worst_record;
+  j["records_not_in_equilibrium"] = unconverged;
   j["bonds_broken"] = last.bonds_broken;
   j["plate_spheres"] = {{"bottom", bottom_plate_spheres_.size()}, {"top", top_plate_spheres_.size()}};
   // Contact onset, checked at every row of stress_strain.csv: the first contact between spheres without an

@@ -89,6 +89,9 @@ const std::vector<Key>& keys() {
                            one([](DemParameters& p) -> double& { return p.engine.bond.radius_multiplier; })));
     k.push_back(number_key("bond_moment_contribution",
                            one([](DemParameters& p) -> double& { return p.engine.bond.moment_contribution; })));
+    k.push_back(choice_key<BondRule>("bond_rule",
+                                     {{"solid_neck", BondRule::kSolidNeck}, {"surface_gap", BondRule::kSurfaceGap}},
+                                     [](DemParameters& p) -> BondRule& { return p.engine.bond_rule; }));
     k.push_back(number_key("bond_gap", one([](DemParameters& p) -> double& { return p.engine.bond_gap; })));
     // Linear group of the parallel-bond model.
     k.push_back(number_key("bonded_young_modulus",
@@ -162,6 +165,16 @@ const std::vector<Key>& keys() {
                    p.compression.stress_rows = static_cast<int>(*v);
                  },
                  [](const DemParameters& p) { return Json(p.compression.stress_rows); }});
+    k.push_back({"record_hold",
+                 [](DemParameters& p, const toml::node& node) {
+                   const auto v = node.value<bool>();
+                   if (!v) throw InputError("dem parameter record_hold must be true or false");
+                   p.compression.record_hold = *v;
+                 },
+                 [](const DemParameters& p) { return Json(p.compression.record_hold); }});
+    k.push_back(number_key("hold_tolerance", one([](DemParameters& p) -> double& { return p.compression.hold_tolerance; })));
+    k.push_back(number_key("hold_transit_times",
+                           one([](DemParameters& p) -> double& { return p.compression.hold_transit_times; })));
     k.push_back(number_key("pore_closing_ratio",
                            one([](DemParameters& p) -> double& { return p.compression.pore_closing_ratio; })));
     return k;
@@ -217,6 +230,9 @@ void CompressionParams::validate() const {
     throw InputError("modulus_strain_to must be greater than modulus_strain_from");
   // A bond path is never shorter than the centre distance (triangle inequality): a ratio of 1 or less would
   // call every new contact pore-closing.
+  require_positive("hold_tolerance", hold_tolerance);
+  if (hold_tolerance >= 1.0) throw InputError("hold_tolerance must be below 1");
+  require_positive("hold_transit_times", hold_transit_times);
   if (!(pore_closing_ratio > 1.0) || !std::isfinite(pore_closing_ratio))
     throw InputError(fmt::format("pore_closing_ratio must be a finite number above 1, got {}", pore_closing_ratio));
 }

@@ -248,16 +248,20 @@ struct PackedPair {
   Lane min_radius() const { return lane_min(radius_first, radius_second); }
 
   /// The contact geometry and relative motion (PairGeometry) against the previous normals, and the reduced mass
-  /// m_i m_j / (m_i + m_j) as DemSystem::contact_mass computes it.
-  PairGeometry<Lane> geometry(const SphereState& state, const LaneVec& previous_normal, double dt,
-                              Lane& contact_mass) const {
+  /// m_i m_j / (m_i + m_j) as DemSystem::contact_mass computes it. The contact point lies at the middle of the
+  /// gap on the line of centres, or (kOffsetContacts) arm_shift further along it and `offset` off it (Bond).
+  template <bool kOffsetContacts = false>
+  PairGeometry<Lane> geometry(const SphereState& state, const LaneVec& previous_normal, double dt, Lane& contact_mass,
+                              const Lane& arm_shift = Lane(0.0), const LaneVec& offset = {}) const {
     const LaneVec normal = branch * (1.0 / distance);
-    const Lane arm_first = radius_first + 0.5 * gap, arm_second = radius_second + 0.5 * gap;
+    Lane arm_first = radius_first + 0.5 * gap, arm_second = radius_second + 0.5 * gap;
+    if constexpr (kOffsetContacts) arm_first += arm_shift, arm_second -= arm_shift;
     const GatheredRows motion_first = gather_rows(state.motion, first);
     const GatheredRows motion_second = gather_rows(state.motion, second);
     const LaneVec &vi = motion_first.xyz, &vj = motion_second.xyz;
     const LaneVec wi = gather_rows(state.spin, first).xyz, wj = gather_rows(state.spin, second).xyz;
-    const LaneVec velocity = vj - vi - cross(arm_second * wj + arm_first * wi, normal);
+    LaneVec velocity = vj - vi - cross(arm_second * wj + arm_first * wi, normal);
+    if constexpr (kOffsetContacts) velocity += cross(wj - wi, offset);  // omega x (x_c - c) of the offset part
     contact_mass = motion_first.w * motion_second.w / (motion_first.w + motion_second.w);
     // Built in place: a copy of the packed motion (a kilobyte) cost a memcpy call per pack.
     return {ContactMotionT<Lane>::from(normal, previous_normal, gap, velocity, wj - wi, 0.5 * dot(wi + wj, normal), dt),
@@ -313,13 +317,16 @@ void deliver_pack(LoadSum* sums, PieceLoad* deferred, const std::int32_t* slots,
   }
 }
 
-/// Sphere (piece 2) against wall (piece 1).
-inline PairGeometry<double> wall_geometry(const Particles& p, const Wall& wall, std::size_t k, double dt) {
+/// Sphere (piece 2) against wall (piece 1). The contact point lies at the middle of the gap below the centre,
+/// or for a plate tie on the wall at its face's centroid (WallContact::tied).
+inline PairGeometry<double> wall_geometry(const Particles& p, const Wall& wall, const WallContact& contact, double dt) {
   PairGeometry<double> g;
+  const std::size_t k = static_cast<std::size_t>(contact.particle);
   const double gap = dot(p.position[k] - wall.point, wall.normal) - p.radius[k];
-  g.arm_second = p.radius[k] + 0.5 * gap;
+  g.arm_second = p.radius[k] + (contact.tied ? gap : 0.5 * gap);
   const Vec3& w = p.angular_velocity[k];
-  const Vec3 velocity = p.velocity[k] - wall.velocity - cross(g.arm_second * w, wall.normal);
+  Vec3 velocity = p.velocity[k] - wall.velocity - cross(g.arm_second * w, wall.normal);
+  if (contact.tied) velocity += cross(w, contact.contact_offset);
   g.motion = ContactMotion::from(wall.normal, wall.normal, gap, velocity, w, 0.5 * dot(w, wall.normal), dt);
   return g;
 }
@@ -330,7 +337,7 @@ void apply_local_damping(double alpha, const Vec3& velocity, Vec3& load) {
     if (velocity[a] != 0.0) load[a] -= alpha * std::abs(load[a]) * (velocity[a] > 0.0 ? 1.0 : -1.0);
 }
 
-constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'F', 'E', 'M', 'C', '2'};
+constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'F', 'E', 'M', 'C', '3'};
 
 using binary::read_value;
 using binary::read_vector;
@@ -443,6 +450,9 @@ void BondColumns::set(std::size_t b, const Bond& bond) {
   state[b] = bond.state;
   values(b, reference_gap) = bond.reference_gap;
   values(b, stiffness_length) = bond.stiffness_length;
+  values(b, area_radius) = bond.area_radius;
+  values(b, arm_shift) = bond.arm_shift;
+  values.set(b, contact_offset, bond.contact_offset);
   values.set(b, normal, bond.normal);
   values.set(b, linear_shear_force, bond.linear_history.shear_force);
   values(b, normal_force) = bond.history.normal_force, values(b, twist_moment) = bond.history.twist_moment;
@@ -457,12 +467,14 @@ Bond DemSystem::bond_record(std::size_t b) const {
   bond.state = bonds_.state[b];
   bond.reference_gap = v(b, BondColumns::reference_gap);
   bond.stiffness_length = v(b, BondColumns::stiffness_length);
+  bond.area_radius = v(b, BondColumns::area_radius);
+  bond.arm_shift = v(b, BondColumns::arm_shift);
+  bond.contact_offset = v.get(b, BondColumns::contact_offset);
   bond.normal = v.get(b, BondColumns::normal);
-  const double min_radius = std::min(particles_.radius[bond.pair.i], particles_.radius[bond.pair.j]);
-  bond.linear = make_linear_springs(params_.bonded_linear, min_radius, bond.stiffness_length,
+  bond.linear = make_linear_springs(params_.bonded_linear, bond.area_radius, bond.stiffness_length,
                                     contact_mass(bond.pair.i, bond.pair.j));
   bond.linear_history.shear_force = v.get(b, BondColumns::linear_shear_force);
-  bond.section = make_bond_section(params_.bond, min_radius, bond.stiffness_length);
+  bond.section = make_bond_section(params_.bond, bond.area_radius, bond.stiffness_length);
   bond.history = {v(b, BondColumns::normal_force), v.get(b, BondColumns::shear_force),
                   v(b, BondColumns::twist_moment), v.get(b, BondColumns::bending_moment)};
   return bond;
@@ -645,36 +657,131 @@ void DemSystem::collect_pairs(double extra_range, std::vector<PairKey>& out) {
   }
 }
 
-void DemSystem::bond_initial_contacts() {
+Bond DemSystem::initial_bond(const PairKey& key, double area_radius, const Vec3* centroid) const {
+  const double distance = norm(branch(key));
+  if (!(distance > 0)) throw InputError(fmt::format("spheres {} and {} have the same centre", key.i, key.j));
+  const double ri = particles_.radius[key.i], rj = particles_.radius[key.j];
+  Bond b;
+  b.pair = key;
+  b.reference_gap = distance - ri - rj;
+  b.stiffness_length = stiffness_length(ri, rj, distance);
+  b.area_radius = area_radius;
+  b.normal = branch(key) * (1.0 / distance);
+  if (centroid) {
+    const Vec3 arm = *centroid - particles_.position[key.i];
+    const double along = dot(arm, b.normal);
+    b.arm_shift = along - (ri + 0.5 * b.reference_gap);
+    b.contact_offset = arm - along * b.normal;
+  }
+  return b;
+}
+
+void DemSystem::install_bonds(const std::vector<Bond>& bonds) {
   if (initialized_) throw InputError("bonds must be installed before the system is initialised");
+  bonds_.resize(bonds.size());
+  for (std::size_t b = 0; b < bonds.size(); ++b) bonds_.set(b, bonds[b]);
+  ++revision_;
+}
+
+void DemSystem::bond_initial_contacts() {
   std::vector<PairKey> pairs;
   collect_pairs(params_.bond_gap, pairs);
   std::vector<Bond> bonds;
   for (const PairKey& key : pairs) {
-    const double distance = norm(branch(key));
     const double ri = particles_.radius[key.i], rj = particles_.radius[key.j];
-    const double gap = distance - ri - rj;
-    if (gap > params_.bond_gap) continue;
-    Bond b;
-    b.pair = key;
-    b.reference_gap = gap;
-    b.stiffness_length = stiffness_length(ri, rj, distance);
-    b.normal = branch(key) * (1.0 / distance);
-    bonds.push_back(b);
+    if (norm(branch(key)) - ri - rj > params_.bond_gap) continue;
+    bonds.push_back(initial_bond(key, std::min(ri, rj)));
   }
-  bonds_.resize(bonds.size());
-  for (std::size_t b = 0; b < bonds.size(); ++b) bonds_.set(b, bonds[b]);
-  ++revision_;
+  install_bonds(bonds);
+}
+
+void DemSystem::bond_necks(const std::vector<NeckBond>& necks) {
+  if (periodicity_.periodic[0] || periodicity_.periodic[1])
+    throw InputError("bonds from the solid's necks need a non-periodic sample (lateral_boundary free or walls)");
+  std::vector<Bond> bonds;
+  for (const NeckBond& neck : necks) {
+    const auto n = static_cast<std::int32_t>(particles_.size());
+    if (neck.i < 0 || neck.j < 0 || neck.i >= n || neck.j >= n || neck.i == neck.j || !(neck.area > 0))
+      throw InputError(fmt::format("neck ({}, {}) with area {} does not join two spheres of the {}", neck.i, neck.j, neck.area, n));
+    PairKey key;
+    key.i = std::min(neck.i, neck.j);
+    key.j = std::max(neck.i, neck.j);
+    const Vec3 centroid{neck.centroid[0], neck.centroid[1], neck.centroid[2]};
+    bonds.push_back(initial_bond(key, std::sqrt(neck.area / kPi), &centroid));
+  }
+  std::sort(bonds.begin(), bonds.end(), [](const Bond& a, const Bond& b) { return a.pair < b.pair; });
+  for (const Bond& b : bonds) {
+    const double gap = b.reference_gap;
+    const double along_i = particles_.radius[b.pair.i] + 0.5 * gap + b.arm_shift;
+    const double along_j = particles_.radius[b.pair.j] + 0.5 * gap - b.arm_shift;
+    raise_inertia_to_arm(static_cast<std::size_t>(b.pair.i), std::sqrt(along_i * along_i + norm2(b.contact_offset)));
+    raise_inertia_to_arm(static_cast<std::size_t>(b.pair.j), std::sqrt(along_j * along_j + norm2(b.contact_offset)));
+  }
+  for (std::size_t b = 1; b < bonds.size(); ++b)
+    if (bonds[b].pair == bonds[b - 1].pair)
+      throw InputError(fmt::format("neck ({}, {}) is listed twice", bonds[b].pair.i, bonds[b].pair.j));
+  install_bonds(bonds);
+  std::vector<PairKey> near;
+  collect_pairs(params_.contact_reference_gap, near);
+  excluded_pairs_.clear();
+  std::size_t b = 0;
+  for (const PairKey& key : near) {
+    if (norm(branch(key)) - particles_.radius[key.i] - particles_.radius[key.j] > params_.contact_reference_gap) continue;
+    while (b < bonds.size() && bonds[b].pair < key) ++b;
+    if (b < bonds.size() && bonds[b].pair == key) continue;
+    excluded_pairs_.push_back(key);
+  }
+}
+
+// A sphere of a solid-neck model stands for its part of the solid, which reaches out to its facets: its moment
+// of inertia is at least that of a sphere of its mass reaching its farthest contact point, 0.4 m a^2. The
+// contacts' forces turn it with levers up to that arm, so with the sphere's own 0.4 m r^2 the rotational
+// stable step would be several times the translational one's smaller; the equilibrium the quasi-static loading
+// follows does not depend on inertia (as density scaling, EngineParams::min_mass_radius).
+void DemSystem::raise_inertia_to_arm(std::size_t k, double arm) {
+  Particles& p = particles_;
+  const double inertia = 0.4 * p.mass[k] * arm * arm;
+  if (!(inertia > p.inertia[k])) return;
+  p.inertia[k] = inertia;
+  p.inv_inertia[k] = 1.0 / inertia;
+}
+
+void DemSystem::add_plate_face(std::size_t wall, std::size_t particle, double area, const Vec3& centroid) {
+  if (initialized_) throw InputError("plate faces must be added before the system is initialised");
+  if (wall >= walls_.size() || particle >= particles_.size() || !(area > 0) || !std::isfinite(area))
+    throw InputError(fmt::format("plate face of sphere {} on wall {} with area {}: no such sphere or wall, or no area",
+                                 particle, wall, area));
+  const Wall& w = walls_[wall];
+  WallContact face;
+  face.wall = static_cast<std::int32_t>(wall);
+  face.particle = static_cast<std::int32_t>(particle);
+  face.stiffness_length = dot(particles_.position[particle] - w.point, w.normal);
+  face.reference_gap = face.stiffness_length - particles_.radius[particle];
+  face.area_radius = std::sqrt(area / kPi);
+  face.tied = 1;
+  const Vec3 foot = particles_.position[particle] - face.stiffness_length * w.normal;
+  face.contact_offset = centroid - foot;
+  face.contact_offset -= dot(face.contact_offset, w.normal) * w.normal;
+  raise_inertia_to_arm(particle, std::sqrt(face.stiffness_length * face.stiffness_length + norm2(face.contact_offset)));
+  const auto before = [](const WallContact& a, const WallContact& b) {
+    return a.particle < b.particle || (a.particle == b.particle && a.wall < b.wall);
+  };
+  const auto at = std::lower_bound(plate_faces_.begin(), plate_faces_.end(), face, before);
+  if (at != plate_faces_.end() && !before(face, *at))
+    throw InputError(fmt::format("sphere {} has two plate faces on wall {}", particle, wall));
+  plate_faces_.insert(at, face);
 }
 
 void DemSystem::rebuild_neighbours() {
   collect_pairs(max_range_ + skin_, candidates_);
   std::swap(previous_contacts_, contacts_);
   contacts_.clear();
-  std::size_t b = 0, c = 0;
+  std::size_t b = 0, c = 0, x = 0;
   for (const PairKey& key : candidates_) {
     while (b < bonds_.size() && bonds_.pair[b] < key) ++b;
     if (b < bonds_.size() && bonds_.pair[b] == key) continue;  // bonded pairs live in bonds_
+    while (x < excluded_pairs_.size() && excluded_pairs_[x] < key) ++x;
+    if (x < excluded_pairs_.size() && excluded_pairs_[x] == key) continue;
     while (c < previous_contacts_.size() && previous_contacts_.pair[c] < key) ++c;
     if (c < previous_contacts_.size() && previous_contacts_.pair[c] == key) {
       contacts_.append(previous_contacts_, c);
@@ -684,18 +791,26 @@ void DemSystem::rebuild_neighbours() {
   }
   previous_wall_contacts_.swap(wall_contacts_);
   wall_contacts_.clear();
-  std::size_t w_prev = 0;
+  std::size_t w_prev = 0, face = 0;
   for (std::size_t k = 0; k < particles_.size(); ++k)
     for (std::size_t w = 0; w < walls_.size(); ++w) {
-      const double gap = dot(particles_.position[k] - walls_[w].point, walls_[w].normal) - particles_.radius[k];
-      if (gap >= max_range_ + skin_) continue;
       WallContact key;
       key.wall = static_cast<std::int32_t>(w);
       key.particle = static_cast<std::int32_t>(k);
-      key.reference_gap = initialized_ ? max_range_ : std::min(max_range_, gap);
       const auto before = [&](const WallContact& wc) {
         return wc.particle < key.particle || (wc.particle == key.particle && wc.wall < key.wall);
       };
+      while (face < plate_faces_.size() && before(plate_faces_[face])) ++face;
+      const bool plate_face = face < plate_faces_.size() && !before(plate_faces_[face]) &&
+                              plate_faces_[face].particle == key.particle && plate_faces_[face].wall == key.wall;
+      const double gap = dot(particles_.position[k] - walls_[w].point, walls_[w].normal) - particles_.radius[k];
+      if (plate_face) {
+        key = plate_faces_[face];  // always listed: it presses on the plate from its initial gap
+      } else {
+        if (gap >= max_range_ + skin_) continue;
+        key.reference_gap = initialized_ ? max_range_ : std::min(max_range_, gap);
+        key.area_radius = key.stiffness_length = particles_.radius[k];
+      }
       while (w_prev < previous_wall_contacts_.size() && before(previous_wall_contacts_[w_prev])) ++w_prev;
       const bool carried = w_prev < previous_wall_contacts_.size() &&
                            previous_wall_contacts_[w_prev].wall == key.wall &&
@@ -758,6 +873,7 @@ void DemSystem::prefetch_pieces(const std::vector<PairKey>& pairs, std::size_t f
 }
 
 // One pack of bonds (parallel bond plus its linear group, dem-model.md §1.4-§1.5), delivered in bond order.
+template <bool kOffsetContacts>
 __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
                                                    double increment_dt, const BondStrength& strength) {
   const PackIndex index(first, lo, hi);
@@ -768,12 +884,19 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
   const PackedPair pair(sphere_state_, periodicity_, index, key_of);
   prefetch_pieces(bonds.pair, static_cast<std::size_t>(first) + kPieceLookahead);
   Lane contact_mass;
-  const PairGeometry<Lane> g =
-      pair.geometry(sphere_state_, index.load(values, bonds.normal), increment_dt, contact_mass);
+  LaneVec offset;
+  PairGeometry<Lane> g;
+  if constexpr (kOffsetContacts) {
+    offset = index.load(values, bonds.contact_offset);
+    g = pair.geometry<true>(sphere_state_, index.load(values, bonds.normal), increment_dt, contact_mass,
+                            index.load(values, bonds.arm_shift), offset);
+  } else {
+    g = pair.geometry(sphere_state_, index.load(values, bonds.normal), increment_dt, contact_mass);
+  }
 
   // Springs and section from L, the radii and the masses, exactly as bond_record derives them.
-  const Lane length = index.load(values, bonds.stiffness_length), min_radius = pair.min_radius();
-  const BondSectionT<Lane> section = make_bond_section(params_.bond, min_radius, length);
+  const Lane length = index.load(values, bonds.stiffness_length), area_radius = index.load(values, bonds.area_radius);
+  const BondSectionT<Lane> section = make_bond_section(params_.bond, area_radius, length);
   BondHistoryT<Lane> history;
   history.normal_force = index.load(values, bonds.normal_force);
   history.shear_force = index.load(values, bonds.shear_force);
@@ -787,7 +910,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
   const LaneMask holds = intact && !failure.tension && !failure.shear;
 
   const LinearSpringsT<Lane> springs =
-      make_linear_springs(params_.bonded_linear, min_radius, length, contact_mass);
+      make_linear_springs(params_.bonded_linear, area_radius, length, contact_mass);
   LinearHistoryT<Lane> linear_history{index.load(values, bonds.linear_shear_force)};
   const Lane overlap = index.load(values, bonds.reference_gap) - g.motion.gap;
   const LaneMask touching = overlap >= 0.0;
@@ -797,6 +920,12 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
   const LaneVec force = select(holds, bl.force, LaneVec{}) + select(touching, linear, dashpot);
   const LaneVec moment = select(holds, bl.moment, LaneVec{});
   const LaneVec lever = g.lever(force);
+  // The offset part of the contact point's arm adds e x F on piece 2 and takes it from piece 1.
+  LaneVec offset_torque;
+  if constexpr (kOffsetContacts) {
+    offset_torque = cross(offset, force);
+    index.store(carry_into_contact_plane(offset, g.motion), values, bonds.contact_offset);
+  }
 
   index.store(g.motion.normal, values, bonds.normal);
   index.store(select(touching, linear_history.shear_force, LaneVec{}), values, bonds.linear_shear_force);
@@ -813,7 +942,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
         broken_this_step_.push_back(index[t]);
       }
   deliver_pack(load_sums_.data(), deferred_loads_.data(), deferred_slots_.data(), index, pair, index.active, force,
-               -(g.arm_first * lever + moment), moment - g.arm_second * lever);
+               -(g.arm_first * lever + moment + offset_torque), moment - g.arm_second * lever + offset_torque);
 }
 
 // One pack of unbonded sphere-sphere contacts (linear model, dem-model.md §1.1, §1.3-§1.4). A contact is
@@ -880,30 +1009,49 @@ bool DemSystem::compute_forces(double increment_dt, bool within_step) {
   // index order and in packs across sphere boundaries, adding both pieces' shares as deliver_pack does.
   const auto owned_interactions = [&](std::int64_t begin, std::int64_t end) {
     const std::int32_t bonds_lo = bond_offsets_[begin], bonds_hi = bond_offsets_[end];
-    for_each_pack(bonds_lo, bonds_hi, [&](std::int32_t first) {
-      bond_pack(first, bonds_lo, bonds_hi, increment_dt, strength);
-    });
+    // Bonds on the solid's necks act at their facets' centroids; the paper's bonds on the line of centres.
+    if (params_.bond_rule == BondRule::kSolidNeck) {
+      for_each_pack(bonds_lo, bonds_hi, [&](std::int32_t first) {
+        bond_pack<true>(first, bonds_lo, bonds_hi, increment_dt, strength);
+      });
+    } else {
+      for_each_pack(bonds_lo, bonds_hi, [&](std::int32_t first) {
+        bond_pack<false>(first, bonds_lo, bonds_hi, increment_dt, strength);
+      });
+    }
     const std::int32_t contacts_lo = contact_offsets_[begin], contacts_hi = contact_offsets_[end];
     for_each_pack(contacts_lo, contacts_hi, [&](std::int32_t first) {
       contact_pack(first, contacts_lo, contacts_hi, increment_dt);
     });
     for (std::int32_t w = wall_offsets_[begin]; w < wall_offsets_[end]; ++w) {
       WallContact& wc = wall_contacts_[w];
-      const PairGeometry<double> g = wall_geometry(p, walls_[wc.wall], wc.particle, increment_dt);
+      const PairGeometry<double> g = wall_geometry(p, walls_[wc.wall], wc, increment_dt);
       const double overlap = wc.reference_gap - g.motion.gap;
       Vec3 f;
-      if (overlap >= 0.0) {
-        if (!wc.active) {  // sphere-wall: L = R, reduced mass = the sphere's (DESIGN.md §4)
-          const double r = p.radius[wc.particle];
-          wc.springs = make_linear_springs(params_.contact, r, r, p.mass[wc.particle]);
+      if (overlap >= 0.0 || wc.tied) {
+        if (!wc.active) {  // sphere-wall: a = L = R or a plate face's, reduced mass = the sphere's (DESIGN.md §4)
+          // A plate tie's springs are a bonded contact's (the linear group of the parallel-bond model); its
+          // Coulomb limit stays the wall's (frictionless roller plates).
+          wc.springs = make_linear_springs(wc.tied ? params_.bonded_linear : params_.contact, wc.area_radius,
+                                           wc.stiffness_length, p.mass[wc.particle]);
           wc.active = 1;
         }
         f = linear_contact_step(params_.contact, wc.springs, overlap, wc.history, g.motion);
-        const Vec3 torque = -(g.arm_second * g.lever(f));
+        Vec3 torque;
+        if (wc.tied) {
+          // The tie's bond part, accumulated incrementally as a parallel bond's normal force and bending moment
+          // (P&C04, dem-model.md §1.4), and the arm of the face's centroid off the centre line.
+          const BondSection tie = tie_section(wc);
+          wc.tie_normal_force -= tie.normal_stiffness() * g.motion.normal_increment();
+          wc.bending_moment -= tie.bending_stiffness() * g.motion.bending_increment();
+          f += wc.tie_normal_force * g.motion.normal;
+          torque = cross(wc.contact_offset, f) + wc.bending_moment;
+        }
+        torque -= g.arm_second * g.lever(f);
         LoadSum& sum = load_sums_[wc.particle];
         for (int a = 0; a < 3; ++a) sum.force[a] += f[a], sum.torque[a] += torque[a];
       } else if (wc.active) {
-        wc = WallContact{wc.wall, wc.particle, 0, wc.reference_gap, {}, {}};
+        wc = WallContact{wc.wall, wc.particle, 0, wc.reference_gap, wc.area_radius, wc.stiffness_length, 0, {}, 0, {}, {}, {}};
       }
       wall_contact_forces_[w] = f;
     }
@@ -985,28 +1133,43 @@ double DemSystem::stable_limit() const {
   std::vector<Dof>& rotation = rotation_load_;
   translation.assign(n, Dof{});
   rotation.assign(n, Dof{});
-  const auto add = [&](std::size_t k, const LinearSprings& s, double bond_kt, double bond_kr) {
-    const double arm2 = p.radius[k] * p.radius[k];
+  // arm2: the squared distance from the centre to the contact point. On the line of centres only the shear
+  // springs turn the sphere; off it (off_line) the normal ones do too.
+  const auto add = [&](std::size_t k, const LinearSprings& s, double bond_kt, double bond_kr, double arm2, bool off_line) {
     translation[k].stiffness += std::max(s.kn, s.ks) + bond_kt;
     translation[k].damping += std::max(s.cn, s.cs);
-    rotation[k].stiffness += (s.ks + bond_kt) * arm2 + bond_kr;
-    rotation[k].damping += s.cs * arm2;
+    rotation[k].stiffness += ((off_line ? std::max(s.kn, s.ks) : s.ks) + bond_kt) * arm2 + bond_kr;
+    rotation[k].damping += (off_line ? std::max(s.cn, s.cs) : s.cs) * arm2;
   };
+  const auto radius2 = [&](std::size_t k) { return p.radius[k] * p.radius[k]; };
   for (std::size_t k = 0; k < bonds_.size(); ++k) {
     const Bond b = bond_record(k);
     const bool intact = b.state == BondState::kIntact;
     const double kt = intact ? std::max(b.section.normal_stiffness(), b.section.shear_stiffness()) : 0.0;
     const double kr = intact ? std::max(b.section.bending_stiffness(), b.section.twist_stiffness()) : 0.0;
-    add(b.pair.i, b.linear, kt, kr);
-    add(b.pair.j, b.linear, kt, kr);
+    // A bond off the line of centres (Bond::contact_offset) turns its spheres with the offset as lever too.
+    const double gap = norm(branch(b.pair)) - p.radius[b.pair.i] - p.radius[b.pair.j];
+    const double along_i = p.radius[b.pair.i] + 0.5 * gap + b.arm_shift, along_j = p.radius[b.pair.j] + 0.5 * gap - b.arm_shift;
+    const double offset2 = norm2(b.contact_offset);
+    const bool off_line = offset2 > 0.0;
+    add(b.pair.i, b.linear, kt, kr, off_line ? std::max(radius2(b.pair.i), along_i * along_i + offset2) : radius2(b.pair.i), off_line);
+    add(b.pair.j, b.linear, kt, kr, off_line ? std::max(radius2(b.pair.j), along_j * along_j + offset2) : radius2(b.pair.j), off_line);
   }
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
     if (!contacts_.active[k]) continue;
     const Contact c = contact_record(k);
-    add(c.pair.i, c.springs, 0, 0), add(c.pair.j, c.springs, 0, 0);
+    add(c.pair.i, c.springs, 0, 0, radius2(c.pair.i), false), add(c.pair.j, c.springs, 0, 0, radius2(c.pair.j), false);
   }
-  for (const WallContact& c : wall_contacts_)
-    if (c.active) add(c.particle, c.springs, 0, 0);
+  for (const WallContact& c : wall_contacts_) {
+    if (!c.active) continue;
+    if (!c.tied) {
+      add(c.particle, c.springs, 0, 0, radius2(c.particle), false);
+      continue;
+    }
+    const BondSection tie = tie_section(c);
+    add(c.particle, c.springs, tie.normal_stiffness(), tie.bending_stiffness(),
+        c.stiffness_length * c.stiffness_length + norm2(c.contact_offset), true);
+  }
   const auto limit_of = [](double inertia, const Dof& dof) {
     const double zeta = dof.damping / (2.0 * std::sqrt(inertia * dof.stiffness));
     return (std::sqrt(1.0 + zeta * zeta) - zeta) * std::sqrt(inertia / dof.stiffness);
@@ -1091,6 +1254,12 @@ void DemSystem::step() {
   if (compute_forces(dt, true)) throw RunError(fmt::format("blow-up at step {}: non-finite velocity", step_));
 }
 
+void DemSystem::stop_motion() {
+  Particles& p = particles_;
+  for (std::size_t k = 0; k < p.size(); ++k)
+    if (!p.prescribed[k]) p.velocity[k] = {}, p.angular_velocity[k] = {};
+}
+
 double DemSystem::kinetic_energy() const {
   const Particles& p = particles_;
   double e = 0;
@@ -1120,6 +1289,11 @@ double DemSystem::elastic_energy() const {
     const Wall& w = walls_[c.wall];
     const double gap = dot(p.position[c.particle] - w.point, w.normal) - p.radius[c.particle];
     e += linear_contact_energy(c.springs, c.springs.kn * std::max(0.0, c.reference_gap - gap), c.history);
+    if (c.tied) {
+      const BondSection tie = tie_section(c);
+      e += 0.5 * (c.tie_normal_force * c.tie_normal_force / tie.normal_stiffness() +
+                  norm2(c.bending_moment) / tie.bending_stiffness());
+    }
   }
   return e;
 }

@@ -14,6 +14,7 @@
 #include "demfem/meshing/generators.hpp"
 #include "demfem/meshing/image_cli.hpp"
 #include "demfem/meshing/solid_cleaning.hpp"
+#include "demfem/meshing/solid_network.hpp"
 #include "demfem/meshing/sphere_report.hpp"
 
 namespace demfem::meshing {
@@ -80,7 +81,7 @@ void add_spheres(CLI::App& app, int& exit_code) {
     bool outside_solid = false;
     bool clean = false;
     FidelityOptions fidelity;
-    std::string out, stats, vtp;
+    std::string out, stats, vtp, network;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("spheres", "image -> overlapping-sphere model (paper §2.2, Algorithm 1)");
@@ -96,6 +97,9 @@ void add_spheres(CLI::App& app, int& exit_code) {
   cmd->add_option("--out", args->out, "sphere CSV (x,y,z,r in voxel units)")->required();
   cmd->add_option("--stats", args->stats, "statistics JSON");
   cmd->add_option("--vtp", args->vtp, "ParaView point set with radii");
+  cmd->add_option("--network", args->network,
+                  "bond network CSV: the solid's necks between the spheres and their faces on the loaded planes "
+                  "(the bonds of demfem dem --network)");
   cmd->callback([args, &exit_code, cmd] {
     SphereModelParams params = args->params;
     if (cmd->count("--rmax")) params.r_max = args->r_max;
@@ -111,9 +115,17 @@ void add_spheres(CLI::App& app, int& exit_code) {
     }
     const SphereRun run = run_sphere_model(image, params, args->fidelity);
     write_spheres_csv(args->out, run.spheres);
+    nlohmann::json network_stats;
+    if (!args->network.empty()) {
+      const SolidPartition partition = partition_solid(image, run.spheres);
+      const BondNetwork network = solid_network(image, partition);
+      write_bond_network_csv(args->network, network);
+      network_stats = network_report(image, run.spheres, partition, network);
+    }
     if (!args->stats.empty()) {
       nlohmann::json stats = sphere_stats_json(image, params, args->fidelity, run);
       if (args->clean) stats["solid_cleaning"] = cleaning;
+      if (!network_stats.is_null()) stats["bond_network"] = network_stats;
       write_json(args->stats, stats);
     }
     if (!args->vtp.empty()) write_spheres_vtp(args->vtp, run.spheres);

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "demfem/common/bond_network.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/common/vtk_writer.hpp"
@@ -63,6 +64,53 @@ TEST(SphereCsv, BadFilesAreRejectedWithTheReason) {
   EXPECT_NE(message("x,y,z,r\n1,nan,3,1\n").find("finite"), std::string::npos);
   EXPECT_NE(message("x,y,z,r\n1,2,3,1,5\n").find("trailing"), std::string::npos);
   EXPECT_THROW(read_spheres_csv("/nonexistent/spheres.csv"), InputError);
+}
+
+TEST(BondNetworkCsv, RoundTripKeepsEveryBit) {
+  BondNetwork network;
+  network.necks = {{0, 1, 2.5, {0.5, 1.0 / 3.0, 2.0}}, {0, 2, 1e-3, {4, 5, 6}}, {1, 2, 7.0 / 11.0, {1e-9, 0, 3}}};
+  network.plates = {{0, LoadedFace::kBottom, 3, {0.25, 0.75}}, {2, LoadedFace::kBottom, 1, {1, 1}}, {1, LoadedFace::kTop, 4.5, {2, 0}}};
+  const std::string path = temp_file("network.csv", "");
+  write_bond_network_csv(path, network);
+  const BondNetwork back = read_bond_network_csv(path, 3);
+  ASSERT_EQ(back.necks.size(), 3u);
+  ASSERT_EQ(back.plates.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(back.necks[k].i, network.necks[k].i);
+    EXPECT_EQ(back.necks[k].j, network.necks[k].j);
+    EXPECT_EQ(back.necks[k].area, network.necks[k].area);
+    EXPECT_EQ(back.necks[k].centroid, network.necks[k].centroid);
+    EXPECT_EQ(back.plates[k].sphere, network.plates[k].sphere);
+    EXPECT_EQ(back.plates[k].face, network.plates[k].face);
+    EXPECT_EQ(back.plates[k].area, network.plates[k].area);
+    EXPECT_EQ(back.plates[k].centroid, network.plates[k].centroid);
+  }
+}
+
+TEST(BondNetworkCsv, BadFilesAreRejectedWithTheReason) {
+  const std::string header = "kind,sphere_i,sphere_j,area,x,y,z\n";
+  auto message = [](const std::string& text, std::size_t spheres) {
+    try {
+      read_bond_network_csv(temp_file("bad_network.csv", text), spheres);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("kind,i,j,area\n", 2).find("header"), std::string::npos);
+  EXPECT_NE(message(header + "neck,0,1,1,0,0\n", 2).find(":2: expected 7"), std::string::npos);
+  EXPECT_NE(message(header + "neck,0,2,1,0,0,0\n", 2).find("needs 0 <= i < j < 2"), std::string::npos);
+  EXPECT_NE(message(header + "neck,1,0,1,0,0,0\n", 2).find("needs 0 <= i < j"), std::string::npos);
+  EXPECT_NE(message(header + "neck,0,1,0,0,0,0\n", 2).find("not a positive number"), std::string::npos);
+  EXPECT_NE(message(header + "neck,0,1,nan,0,0,0\n", 2).find("not a positive number"), std::string::npos);
+  EXPECT_NE(message(header + "neck,0,1,1,0,inf,0\n", 2).find("not finite"), std::string::npos);
+  EXPECT_NE(message(header + "neck,0,1,1,0,0,0\nneck,0,1,2,0,0,0\n", 2).find("repeated"), std::string::npos);
+  EXPECT_NE(message(header + "bottom,0,1,1,0,0,\n", 2).find("sphere_j must be empty"), std::string::npos);
+  EXPECT_NE(message(header + "top,-1,,1,0,0,\n", 2).find("not a sphere number"), std::string::npos);
+  EXPECT_NE(message(header + "wall,0,,1,0,0,\n", 2).find("kind 'wall'"), std::string::npos);
+  EXPECT_NE(message(header + "neck,0,1,x,0,0,0\n", 2).find("area 'x' is not a number"), std::string::npos);
+  EXPECT_EQ(message(header + "neck,0,1,1,0,0,0\nbottom,0,,2,0.5,0.5,\n", 2), "accepted");
+  EXPECT_THROW(read_bond_network_csv("/nonexistent/network.csv", 2), InputError);
 }
 
 TEST(Errors, ParametersAreChecked) {

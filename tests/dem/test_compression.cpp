@@ -47,8 +47,11 @@ std::vector<Sphere> lattice(int nx, int ny, int nz, double radius) {
   return spheres;
 }
 
+/// The lattices here carry the paper's bonds (every pair within bond_gap, sections pi min(R)^2): they are not
+/// cut from a voxel solid, so there are no necks to bond (the solid-neck rule has tests of its own).
 CompressionRequest block_request(std::vector<Sphere> spheres, double strain) {
   CompressionRequest r;
+  r.params.engine.bond_rule = BondRule::kSurfaceGap;
   r.spheres = std::move(spheres);
   r.target_strain = strain;
   r.record_strains = {0.25 * strain, 0.5 * strain};
@@ -72,7 +75,7 @@ TEST(DemCompression, BondedCubicBlockMatchesItsSpringChains) {
     const double wall_k = p.contact.young_modulus * kPi * 0.25 / 0.5;
     const double compliance = (nz - 1) / chain_k + 2.0 / wall_k;
     const double expected = nz / compliance;
-    const double measured = two_point_modulus(run.rows(), 0.0025, 0.0075);
+    const double measured = run.summary()["modulus"]["value"];  // over 0.0025 .. 0.0075 from the held records
     EXPECT_NEAR(measured, expected, 0.01 * expected) << "lateral boundary " << static_cast<int>(lateral);
     EXPECT_GE(run.strain(), 0.01);
     EXPECT_EQ(run.rows().back().bonds_broken, 0);
@@ -93,7 +96,7 @@ TEST(DemCompression, WallsPlacedAgainstTheSampleStartForceFree) {
   const double chain_k = (p.bond.young_modulus + p.bonded_linear.young_modulus) * kPi * 0.25;
   const double wall_k = p.contact.young_modulus * kPi * 0.25 / 0.5;
   const double expected = nz / ((nz - 1) / chain_k + 2.0 / wall_k);
-  EXPECT_NEAR(two_point_modulus(run.rows(), 0.0025, 0.0075), expected, 0.01 * expected);
+  EXPECT_NEAR(run.summary()["modulus"]["value"].get<double>(), expected, 0.01 * expected);
 }
 
 TEST(DemCompression, ControlPointsMoveRigidlyWithTheirCarrierSphere) {
@@ -154,7 +157,7 @@ TEST(DemCompression, ClampedPlatesCarryTheirSpheresRigidly) {
   const EngineParams& e = request.params.engine;
   const double chain_k = (e.bond.young_modulus + e.bonded_linear.young_modulus) * kPi * 0.25;
   const double expected = chain_k * nz / (nz - 1);
-  EXPECT_NEAR(two_point_modulus(run.rows(), 0.0025, 0.0075), expected, 0.01 * expected);
+  EXPECT_NEAR(run.summary()["modulus"]["value"].get<double>(), expected, 0.01 * expected);
   EXPECT_EQ(run.summary()["plate_spheres"]["top"], 16);
 }
 
@@ -178,7 +181,9 @@ double between_layers_modulus(Plates plates, int n, double radius) {
   for (const PointRecord& r : run.point_records())
     for (int s = 0; s < 2; ++s)
       if (r.strain == at[s]) gap_strain[s] += (r.point < layer ? 1.0 : -1.0) * r.displacement.z / (layer * (n - 1));
-  return two_point_modulus(run.rows(), at[0], at[1]) * (at[1] - at[0]) / (gap_strain[1] - gap_strain[0]);
+  // Stresses of the equilibrium states the plate held at the two record strains.
+  const std::vector<RecordState>& held = run.record_states();
+  return (held[1].stress_zz - held[0].stress_zz) / (gap_strain[1] - gap_strain[0]);
 }
 
 TEST(DemCompression, ClampedPlatesStiffenABlockOnlyThroughWhatTheyHold) {
@@ -275,7 +280,7 @@ TEST(DemCompression, ContactAcrossAPoreIsPoreClosing) {
   EXPECT_TRUE(event.pore_closing);
   EXPECT_NEAR(event.location.x, 4.5, 1e-3);
   EXPECT_NEAR(event.location.z, 3.9, 0.05);  // middle of a gap of at most 0.1 above the stub top 3.85
-  for (const StressStrainRow& r : run.rows()) EXPECT_EQ(r.pore_closing_contacts, r.strain < event.strain ? 0 : 1);
+  for (const StressStrainRow& r : run.rows()) EXPECT_EQ(r.pore_closing_contacts, r.step < event.step ? 0 : 1);
   EXPECT_LT(event.centre_distance, 1.1 + 1e-12);  // active at a gap of g_r = 0.1 or less
   EXPECT_EQ(run.first_contact()->pair, event.pair);
   EXPECT_EQ(run.rows().back().pore_closing_contacts, 1);
@@ -362,11 +367,12 @@ TEST(DemCompression, RestartContinuesBitForBit) {
     CompressionRun straight(request);
     ASSERT_TRUE(straight.run());
     ASSERT_TRUE(straight.first_pore_closing_contact().has_value());
-    // The checkpoint falls after the first new contacts and before the last ones.
-    const std::int64_t checkpoint_step = straight.system().step_count() / 3;
+    // The checkpoint falls after the first new contacts, in the middle of the plate's hold at the second record
+    // strain (the hold's relaxation state is part of the checkpoint).
+    const RecordState& held = straight.record_states().at(1);
+    ASSERT_GT(held.hold_steps, 2);
+    const std::int64_t checkpoint_step = held.step - held.hold_steps / 2;
     ASSERT_LT(straight.first_contact()->step, checkpoint_step);
-    ASSERT_LT(straight.rows()[straight.rows().size() / 3].pore_closing_contacts,
-              straight.rows().back().pore_closing_contacts);
 
     const std::string path = (std::filesystem::temp_directory_path() / "demfem_restart_test.bin").string();
     CompressionRun first(request);

@@ -43,6 +43,10 @@ class DemInputs : public ::testing::Test {
 };
 
 const char* const kTwoSpheres = "x,y,z,r\n0.5,0.5,0.5,0.5\n0.5,0.5,1.5,0.5\n";
+/// The bond network of kTwoSpheres cut from a 1 x 1 x 2 voxel column: one face between the two voxels, and each
+/// sphere's face on its plate.
+const char* const kTwoSpheresNetwork =
+    "kind,sphere_i,sphere_j,area,x,y,z\nneck,0,1,1,0.5,0.5,1\nbottom,0,,1,0.5,0.5,\ntop,1,,1,0.5,0.5,\n";
 
 TEST_F(DemInputs, CommandRejectsBadSphereFilesWithExitStatus2) {
   const struct {
@@ -76,7 +80,7 @@ TEST_F(DemInputs, CommandRejectsNanParameterUnknownKeyAndOverlappingWalls) {
 }
 
 TEST_F(DemInputs, CommandRunsAndWritesEveryOutput) {
-  const std::string spheres = write("spheres.csv", kTwoSpheres);
+  const std::string spheres = write("spheres.csv", kTwoSpheres) + " --network " + write("network.csv", kTwoSpheresNetwork);
   const std::string points = write("points.csv", "x,y,z\n0.5,0.5,1.7\n");
   const std::string case_file = write("case.toml", "[mesh]\nignored = 1\n[dem]\nlateral_boundary = \"walls\"\n");
   std::string message;
@@ -109,7 +113,7 @@ TEST_F(DemInputs, CommandRunsAndWritesEveryOutput) {
 }
 
 TEST_F(DemInputs, CaseSuppliesParametersAndNamedControlPoints) {
-  const std::string spheres = write("spheres.csv", kTwoSpheres);
+  const std::string spheres = write("spheres.csv", kTwoSpheres) + " --network " + write("network.csv", kTwoSpheresNetwork);
   const std::string case_file =
       write("case.toml", "[points]\nP1 = [0.5, 0.5, 1.6]\nP2 = [0.5, 0.5, 0.4]\n[dem]\nstress_rows = 7\n");
   std::string message;

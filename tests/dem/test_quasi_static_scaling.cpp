@@ -17,6 +17,7 @@ namespace {
 /// A jittered bonded block: bonds, new contacts and wall contacts all carry load.
 CompressionRequest jittered_block_request(double modulus_scale) {
   CompressionRequest r;
+  r.params.engine.bond_rule = BondRule::kSurfaceGap;  // a lattice, not cut from a voxel solid
   std::uint64_t state = 777;
   const auto next = [&] {
     state = state * 6364136223846793005ULL + 1442695040888963407ULL;
@@ -57,8 +58,13 @@ TEST(DemModulusScaling, ScalesTheModulusAndKeepsTheDisplacements) {
 }
 
 TEST(DemDensityScaling, HeavierSmallSpheresLengthenTheStepAndKeepTheDisplacements) {
-  CompressionRun base(jittered_block_request(1.0));
-  CompressionRequest scaled_request = jittered_block_request(1.0);
+  // Under continuous loading: the records are taken in passing, so the loading itself must be slow enough, and
+  // density scaling must not change that. (With held records the sliding contacts of this block make the
+  // states recorded depend on the stop-and-go path; DemRecordHold covers holds on a block without them.)
+  CompressionRequest base_request = jittered_block_request(1.0);
+  base_request.params.compression.record_hold = false;
+  CompressionRun base(base_request);
+  CompressionRequest scaled_request = base_request;
   scaled_request.params.engine.min_mass_radius = 1.0;  // radius 0.5 spheres weigh as radius 1: 8x
   CompressionRun scaled(scaled_request);
   const Particles& p = scaled.system().particles();

@@ -153,6 +153,43 @@ TEST(Validate, ClampedPlatesReachBothModelsAndStiffenThem) {
   EXPECT_GT(dem_run["plate_spheres"]["top"].get<int>(), 0);
 }
 
+TEST(Validate, NoVerdictStandsOnAnUnconvergedReference) {
+  // A tolerance so tight that no mesh of the budget gets the reference to a tenth of it: the run ends with exit 4,
+  // "pass": null and the reason, after refining as far as the budget allows (here: one finer mesh, then
+  // max_refinements). With the finer check mesh adopted the same pair passes a looser limit.
+  const fs::path dir = scratch("unconverged");
+  const std::string file = tiny_case(dir);
+  const std::string common = " --set reference_check.mesh_scale=0.8 --set reference_check.max_refinements=1";
+  const Result r = run(file + " --out " + (dir / "tight").string() + common + " --set tolerances.rel_rms_uz=1e-5");
+  EXPECT_EQ(r.status, 4) << r.output;
+  EXPECT_NE(r.output.find("NOT JUDGED"), std::string::npos) << r.output;
+  const auto summary = demfem::read_json((dir / "tight" / "summary.json").string());
+  EXPECT_TRUE(summary["pass"].is_null());
+  EXPECT_EQ(summary["verdict"], "not judged: reference not converged");
+  const auto& search = summary["fem"]["discretisation_error"];
+  EXPECT_FALSE(search["converged"].get<bool>());
+  ASSERT_EQ(search["levels"].size(), 3u);  // the case's mesh, the check at x0.8, one refinement at x0.64
+  EXPECT_NEAR(search["levels"][2]["mesh_scale"].get<double>(), 0.64, 1e-12);
+  EXPECT_EQ(search["reference_mesh_scale"], search["levels"][2]["mesh_scale"]);
+  EXPECT_NE(search["stopped_by"].get<std::string>().find("max_refinements"), std::string::npos);
+  // A limit between the case mesh's estimate and the finer one's: the finer check mesh becomes the reference.
+  const Result once = run(file + " --out " + (dir / "once").string() + " --set reference_check.mesh_scale=0.8" +
+                          " --set reference_check.max_refinements=0 --set tolerances.rel_rms_uz=1e-5");
+  const auto first = demfem::read_json((dir / "once" / "summary.json").string())["fem"]["discretisation_error"];
+  const double coarse = first["finest_pair_difference_rel_rms_uz"].get<double>() / (1 - 0.64);
+  const double fine = 0.64 * coarse;
+  EXPECT_NEAR(first["rel_rms_uz"].get<double>(), fine, 1e-12);  // the finest is reported when nothing converges
+  const double limit = 10 * 0.5 * (coarse + fine);                 // a tenth of it lies between the two
+  const Result adopted = run(file + " --out " + (dir / "adopted").string() + " --set reference_check.mesh_scale=0.8" +
+                             " --set reference_check.max_refinements=0 --set tolerances.rel_rms_uz=" + std::to_string(limit));
+  EXPECT_LE(adopted.status, 1) << adopted.output;
+  const auto judged = demfem::read_json((dir / "adopted" / "summary.json").string());
+  EXPECT_TRUE(judged["pass"].is_boolean());
+  EXPECT_TRUE(judged["fem"]["discretisation_error"]["converged"].get<bool>());
+  EXPECT_NEAR(judged["fem"]["discretisation_error"]["reference_mesh_scale"].get<double>(), 0.8, 1e-12);
+  EXPECT_EQ(judged["fem"]["dofs"], judged["fem"]["discretisation_error"]["levels"][1]["dofs"]);
+}
+
 TEST(Validate, BadCaseFilesExitWithTwo) {
   const fs::path dir = scratch("bad");
   auto bad = [&](const std::string& text, const std::string& words) {
@@ -211,9 +248,16 @@ TEST(Validate, SweepJudgesEveryRunAgainstTheFinestFemAndAgreesWithValidate) {
   const auto summary = demfem::read_json((dir / "single" / "summary.json").string());
   EXPECT_NEAR(error.at("DEM eps 0.9 r_max 4.5 r_min 1"), summary["metrics"]["rel_rms_uz"].get<double>(), 1e-12);
   const auto& check = summary["fem"]["discretisation_error"];
-  EXPECT_NEAR(error.at("FEM P2 mesh x1.5"), check["check_vs_reference_rel_rms_uz"].get<double>(), 1e-12);
-  EXPECT_NEAR(check["rel_rms_uz"].get<double>(), check["check_vs_reference_rel_rms_uz"].get<double>() / 1.25, 1e-12);
-  EXPECT_TRUE(check.contains("converged"));
+  EXPECT_NEAR(error.at("FEM P2 mesh x1.5"), check["finest_pair_difference_rel_rms_uz"].get<double>(), 1e-12);
+  // Richardson with p = 2 and the coarser check mesh (r = 1 / 1.5): the case's mesh is r^2 / (1 - r^2) = 1 / 1.25
+  // of the difference off.
+  EXPECT_NEAR(check["rel_rms_uz"].get<double>(), check["finest_pair_difference_rel_rms_uz"].get<double>() / 1.25, 1e-12);
+  EXPECT_TRUE(check["converged"].get<bool>());
+  EXPECT_EQ(check["reference_mesh_scale"], 1.0);
+  // The sweep states its own reference's error the same way (its two finest P2 meshes are these two).
+  const auto sweep_summary = demfem::read_json((dir / "sweep" / "sweep.json").string());
+  EXPECT_NEAR(sweep_summary["reference"]["discretisation_error"]["rel_rms_uz"].get<double>(), check["rel_rms_uz"].get<double>(),
+              1e-12);
   // The cheapest DEM within the tolerance is the one the sweep names.
   const auto picked = demfem::read_json((dir / "sweep" / "sweep.json").string());
   ASSERT_FALSE(picked["cheapest_DEM"].is_null());

@@ -152,21 +152,16 @@ int validate_case(const ValidateOptions& options) {
       dem = run_dem_model(c, resolved, c.spheres, sample, out + "/dem", dem_window);
     });
 
-  // FEM at the same strains and points (every rank), then the reference's own error on the check mesh.
-  const FemModelRun fem = solve_fem_model(c, resolved, mesh_sample(sample, scaled_mesh_options(resolved, 1.0)), 0,
-                                         sample.evaluation_points(), out + "/fem", /*find_self_contact=*/true);
-  stage_s["mesh"] = fem.mesh_s;
-  stage_s["fem"] = fem.fem_s;
-  std::vector<std::array<double, 3>> control_xyz;
-  for (const ResolvedPoint& p : sample.control_points) control_xyz.push_back(p.point.xyz);
-  const bool check_reference = c.reference_check.mesh_scale > 0;
-  FemModelRun check;
-  if (check_reference) {
-    std::cout << (root ? fmt::format("reference check: the FEM again with mesh sizes x{}\n", c.reference_check.mesh_scale) : "");
-    check = solve_fem_model(c, resolved, mesh_sample(sample, scaled_mesh_options(resolved, c.reference_check.mesh_scale)), 0,
-                            control_xyz, "");
-    stage_s["reference_check"] = check.wall_s();
-  }
+  // FEM at the same strains and points (every rank), then the reference's own error, refined until it is
+  // converged to a tenth of the tolerance or the case's budget runs out (search_reference).
+  FemModelRun case_mesh_fem = solve_fem_model(c, resolved, mesh_sample(sample, scaled_mesh_options(resolved, 1.0)), 0,
+                                              sample.evaluation_points(), out + "/fem", /*find_self_contact=*/true);
+  stage_s["mesh"] = case_mesh_fem.mesh_s;
+  stage_s["fem"] = case_mesh_fem.fem_s;
+  const double t_search = wall_seconds();
+  const ReferenceSearch search = search_reference(c, resolved, sample, std::move(case_mesh_fem));
+  if (search.checked) stage_s["reference_check"] = wall_seconds() - t_search;
+  const FemModelRun& fem = search.fem();
   fem::on_root_then_share([&] { dem_task.wait(); });  // a DEM error reaches every rank
   stage_s["spheres"] = dem.spheres_s;
   stage_s["dem"] = dem.dem_s;
@@ -182,7 +177,8 @@ int validate_case(const ValidateOptions& options) {
   write_section_csv(out + "/section_uz.csv", c, sample, dem.u, fem.u);
 
   const Tolerances& tol = c.tolerances;
-  const bool judged_any = tol.pre_contact_rel_rms_uz >= 0 || tol.rel_rms_uz >= 0 || tol.max_abs_uz >= 0;
+  const bool has_tolerances = tol.pre_contact_rel_rms_uz >= 0 || tol.rel_rms_uz >= 0 || tol.max_abs_uz >= 0;
+  const bool judged_any = has_tolerances && search.converged;
   bool pass = true;
   nlohmann::json judged = nlohmann::json::object();
   auto judge = [&](const char* name, double value, double limit) {
@@ -194,24 +190,8 @@ int validate_case(const ValidateOptions& options) {
   judge("rel_rms_uz", metrics.rel_rms_uz, tol.rel_rms_uz);
   judge("max_abs_uz", metrics.max_abs_uz, tol.max_abs_uz);
 
-  // The reference must be converged to a tenth of the tolerance it judges (issue 5 §2).
-  nlohmann::json reference_error = nullptr;
-  if (check_reference) {
-    const ReferenceError e = estimate_reference_error(c, fem_u, control_point_displacements(c, sample, check.u), check.result,
-                                                      check.wall_s());
-    reference_error = {{"method", fmt::format("P{} with mesh sizes x{}, Richardson with order {}", check.result.degree,
-                                              c.reference_check.mesh_scale, c.reference_check.order)},
-                       {"rel_rms_uz", e.rel_rms_uz},
-                       {"max_abs_uz", e.max_abs_uz},
-                       {"check_vs_reference_rel_rms_uz", e.check_rel_rms_uz},
-                       {"check_cells", e.check_cells},
-                       {"check_dofs", e.check_dofs},
-                       {"wall_s", e.wall_s}};
-    if (tol.rel_rms_uz >= 0) {
-      reference_error["limit"] = 0.1 * tol.rel_rms_uz;
-      reference_error["converged"] = e.rel_rms_uz <= 0.1 * tol.rel_rms_uz;
-    }
-  }
+  // The reference must be converged to a tenth of the tolerance it judges (issue 5 §2, issue 13 item 2).
+  const nlohmann::json reference_error = to_json(search, c);
 
   nlohmann::json moved = nlohmann::json::array();
   for (const ResolvedPoint& p : sample.control_points)
@@ -220,6 +200,10 @@ int validate_case(const ValidateOptions& options) {
   nlohmann::json summary;
   summary["case"] = c.name;
   summary["pass"] = judged_any ? nlohmann::json(pass) : nlohmann::json(nullptr);
+  summary["verdict"] = !has_tolerances      ? "not judged: the case has no [tolerances]"
+                       : !search.converged ? "not judged: reference not converged"
+                       : pass              ? "pass"
+                                           : "outside tolerance";
   summary["pre_contact_window_end"] = window_end;
   summary["quick"] = options.quick;
   summary["dem"] = {{"spheres", dem.spheres},
@@ -238,6 +222,7 @@ int validate_case(const ValidateOptions& options) {
                     {"effective_modulus", fem.result.effective_modulus},
                     {"wall_s", fem.result.wall_s},
                     {"discretisation_error", reference_error},
+                    {"vtu_mesh_scale", 1.0},
                     {"self_contact", self_contact_json(fem)}};
   summary["modulus"] = modulus_calibration(dem, dem.summary["parameters"], fem.result.effective_modulus);
   summary["metrics"] = to_json(metrics);
@@ -279,17 +264,24 @@ int validate_case(const ValidateOptions& options) {
   std::cout << fmt::format("FEM self-contact (solid penetrates itself) at strain {}\n",
                            fem.self_contact ? fmt::format("{:.4f}", fem.self_contact->strain) : std::string("none up to the last strain"));
   if (!reference_error.is_null())
-    std::cout << fmt::format("FEM reference error estimate: rel. RMS u_z {:.4f}{}\n", reference_error["rel_rms_uz"].get<double>(),
+    std::cout << fmt::format("FEM reference (mesh sizes x{:.3g}, {} DoFs) error estimate: rel. RMS u_z {:.4f}{}{}\n",
+                             reference_error["reference_mesh_scale"].get<double>(), fem.result.dofs,
+                             reference_error["rel_rms_uz"].get<double>(),
                              reference_error.contains("converged")
                                  ? fmt::format(" ({} a tenth of the tolerance, {:.4f})",
                                                reference_error["converged"].get<bool>() ? "within" : "NOT within",
                                                reference_error["limit"].get<double>())
-                                 : std::string());
+                                 : std::string(),
+                             search.stopped_by.empty() ? std::string() : "; refinement stopped: " + search.stopped_by);
   if (summary["modulus"].contains("stiffness_scale"))
     std::cout << fmt::format("E_eff: FEM {:.4g} Pa, DEM {:.4g} Pa -> DEM moduli x {:.4g} to match\n", fem.result.effective_modulus,
                              dem.effective_modulus, summary["modulus"]["stiffness_scale"].get<double>());
-  std::cout << (!judged_any ? "NOT JUDGED (the case has no [tolerances])" : pass ? "PASS" : "OUTSIDE TOLERANCE") << " -> " << out
-            << "\n";
+  std::cout << (!has_tolerances       ? "NOT JUDGED (the case has no [tolerances])"
+                : !search.converged ? "NOT JUDGED: the FEM reference is not converged within the case's budget"
+                : pass              ? "PASS"
+                                    : "OUTSIDE TOLERANCE")
+            << " -> " << out << "\n";
+  if (has_tolerances && !search.converged) return kExitNotJudged;
   return pass ? kExitOk : kExitOutsideTolerance;
 }
 

@@ -16,13 +16,15 @@ struct ValidateOptions {
 };
 
 /// Runs one case; returns kExitOk when every tolerance of the case holds, kExitOutsideTolerance
-/// otherwise. InputError / RunError propagate (the program maps them to exit codes 2 / 3).
+/// otherwise, kExitNotJudged when the FEM reference did not converge within [reference_check]'s budget.
+/// InputError / RunError propagate (the program maps them to exit codes 2 / 3).
 int validate_case(const ValidateOptions& options);
 
 /// `validate CASE --sweep` (issue 5, "Speed against accuracy"): the DEM at every sphere model and the FEM
 /// at every mesh scale and degree of the case's [sweep], each judged against the finest FEM (the
 /// reference); writes sweep.csv, sweep.json and pareto.png (discrepancy against wall time, the cheapest
-/// model meeting the tolerance marked). Returns kExitOk.
+/// model meeting the tolerance marked). Returns kExitOk, or kExitNotJudged when the reference's own error
+/// (the two finest meshes) is above a tenth of the tolerance.
 int validate_sweep(const ValidateOptions& options);
 
 }  // namespace demfem::validation

@@ -16,6 +16,7 @@
 #include "demfem/dem/parameters.hpp"
 #include "demfem/fem/case_table.hpp"
 #include "demfem/fem/mpi.hpp"
+#include "demfem/meshing/solid_network.hpp"
 #include "demfem/meshing/sphere_report.hpp"
 #include "demfem/validation/resolved_case.hpp"
 
@@ -94,6 +95,21 @@ DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const
   dem::CompressionRequest request;
   request.spheres = spheres.spheres;
   dem::load_case_parameters(request.params, resolved_case);
+  const std::vector<std::array<double, 3>> points = sample.evaluation_points();
+  if (request.params.engine.bond_rule == dem::BondRule::kSolidNeck) {
+    const meshing::SolidPartition partition = meshing::partition_solid(sample.solid, spheres.spheres);
+    request.network = meshing::solid_network(sample.solid, partition);
+    outcome.sphere_stats["bond_network"] = meshing::network_report(sample.solid, spheres.spheres, partition, request.network);
+    // A point moves with the sphere whose part of the solid holds it (every evaluation point lies in a solid
+    // voxel: control points are moved out of the pore, section points are solid voxel centres).
+    for (const auto& p : points) {
+      std::int64_t v[3];
+      for (int a = 0; a < 3; ++a) v[a] = std::clamp<std::int64_t>(std::int64_t(std::floor(p[a])), 0, sample.solid.dims[a] - 1);
+      request.control_point_carriers.push_back(partition.owner[sample.solid.index(v[0], v[1], v[2])]);
+    }
+    if (std::any_of(request.control_point_carriers.begin(), request.control_point_carriers.end(), [](std::int32_t s) { return s < 0; }))
+      request.control_point_carriers.clear();  // a point in solid no sphere reaches: the nearest sphere carries it
+  }
   // Both models are loaded between the planes z = 0 and z = nz of the image box (DESIGN.md §2, §5);
   // wall contacts present at the start carry no force, so this does not preload the sample.
   request.params.compression.bottom_wall = 0.0;
@@ -111,7 +127,7 @@ DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const
   request.target_strain = c.loading.strains.back();
   for (double s : c.loading.strains)
     if (s > 0) request.record_strains.push_back(s);
-  for (const auto& p : sample.evaluation_points()) request.control_points.push_back({p[0], p[1], p[2]});
+  for (const auto& p : points) request.control_points.push_back({p[0], p[1], p[2]});
   request.out_dir = out_dir;
   request.progress = true;
   dem::CompressionRun run(request);
@@ -232,21 +248,94 @@ double pre_contact_window_end(const Case& c, double dem_contact_strain, double f
   return end < 0 ? dem_contact_strain : end;
 }
 
-ReferenceError estimate_reference_error(const Case& c, const PointDisplacements& reference, const PointDisplacements& check,
-                                        const fem::Result& check_result, double wall_s) {
-  const Metrics m = compare(check, reference, -1);
-  ReferenceError e;
-  e.check_rel_rms_uz = m.rel_rms_uz;
-  e.check_max_abs_uz = m.max_abs_uz;
-  // u_check - u_ref = C h^p (r^p - 1) when u_ref - u = C h^p: the reference's error is the difference
-  // over |r^p - 1|, for a coarser (r > 1) or a finer (r < 1) check mesh alike.
-  const double divisor = std::abs(std::pow(c.reference_check.mesh_scale, c.reference_check.order) - 1.0);
-  e.rel_rms_uz = m.rel_rms_uz / divisor;
-  e.max_abs_uz = m.max_abs_uz / divisor;
-  e.check_cells = check_result.cells;
-  e.check_dofs = check_result.dofs;
-  e.wall_s = wall_s;
+PairError pair_error(const PointDisplacements& coarse, const PointDisplacements& fine, double ratio, double order) {
+  const Metrics m = compare(coarse, fine, -1);
+  PairError e;
+  e.difference_rel_rms_uz = m.rel_rms_uz;
+  e.difference_max_abs_uz = m.max_abs_uz;
+  const double rp = std::pow(ratio, order);
+  e.coarse_rel_rms_uz = m.rel_rms_uz / (1.0 - rp);
+  e.coarse_max_abs_uz = m.max_abs_uz / (1.0 - rp);
+  e.fine_rel_rms_uz = rp * e.coarse_rel_rms_uz;
+  e.fine_max_abs_uz = rp * e.coarse_max_abs_uz;
   return e;
+}
+
+ReferenceSearch search_reference(const Case& c, const std::string& resolved_case, const Sample& sample, FemModelRun first) {
+  const ReferenceCheck& rc = c.reference_check;
+  ReferenceSearch search;
+  search.levels.push_back({1.0, std::move(first)});
+  if (rc.mesh_scale <= 0) return search;
+  search.checked = true;
+  search.limit = c.tolerances.rel_rms_uz >= 0 ? 0.1 * c.tolerances.rel_rms_uz : -1.0;
+  const bool root = fem::MpiSession::rank() == 0;
+  const double factor = std::min(rc.mesh_scale, 1.0 / rc.mesh_scale);
+  const auto solve = [&](double scale) {
+    if (root) std::cout << fmt::format("reference check: the FEM again with mesh sizes x{:.4g}\n", scale);
+    search.levels.push_back(
+        {scale, solve_fem_model(c, resolved_case, mesh_sample(sample, scaled_mesh_options(resolved_case, scale)), 0,
+                                sample.evaluation_points(), "", /*find_self_contact=*/true)});
+  };
+  const auto displacements = [&](std::size_t level) { return control_point_displacements(c, sample, search.levels[level].fem.u); };
+  solve(rc.mesh_scale);
+  for (int refinements = 0;; ++refinements) {
+    // The two finest solves so far.
+    std::vector<std::size_t> order(search.levels.size());
+    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return search.levels[a].mesh_scale < search.levels[b].mesh_scale; });
+    const std::size_t fine = order[0], coarse = order[1];
+    search.error = pair_error(displacements(coarse), displacements(fine), search.levels[fine].mesh_scale / search.levels[coarse].mesh_scale,
+                              rc.order);
+    // The case's mesh when it is good enough (its ParaView frames then show the reference), else the finest.
+    const bool case_mesh_is_coarse = coarse == 0;
+    const double case_mesh_error = case_mesh_is_coarse ? search.error.coarse_rel_rms_uz : search.error.fine_rel_rms_uz;
+    if (search.limit < 0 || case_mesh_error <= search.limit) {
+      search.reference = 0;
+      search.reference_rel_rms_uz = case_mesh_error;
+      search.reference_max_abs_uz = case_mesh_is_coarse ? search.error.coarse_max_abs_uz : search.error.fine_max_abs_uz;
+      return search;
+    }
+    search.reference = fine;
+    search.reference_rel_rms_uz = search.error.fine_rel_rms_uz;
+    search.reference_max_abs_uz = search.error.fine_max_abs_uz;
+    if (search.error.fine_rel_rms_uz <= search.limit) return search;
+    const double next = search.levels[fine].mesh_scale * factor;
+    const double dofs = double(search.levels[fine].fem.result.dofs) / std::pow(factor, 3);
+    if (refinements >= rc.max_refinements) {
+      search.stopped_by = fmt::format("max_refinements = {} reached", rc.max_refinements);
+    } else if (dofs > rc.max_dofs) {
+      search.stopped_by = fmt::format("the next mesh (sizes x{:.3g}) would need about {:.3g} DoFs, above max_dofs = {:.3g}", next, dofs,
+                                      rc.max_dofs);
+    } else {
+      solve(next);
+      continue;
+    }
+    search.converged = false;
+    return search;
+  }
+}
+
+nlohmann::json to_json(const ReferenceSearch& search, const Case& c) {
+  if (!search.checked) return nullptr;
+  const ReferenceLevel& reference = search.levels[search.reference];
+  nlohmann::json levels = nlohmann::json::array();
+  for (const ReferenceLevel& l : search.levels)
+    levels.push_back({{"mesh_scale", l.mesh_scale}, {"cells", l.fem.result.cells}, {"dofs", l.fem.result.dofs}, {"wall_s", l.fem.wall_s()}});
+  nlohmann::json j = {{"method", fmt::format("P{} on meshes of sizes x{}, Richardson with order {} between the two finest",
+                                             reference.fem.result.degree, c.reference_check.mesh_scale, c.reference_check.order)},
+                      {"rel_rms_uz", search.reference_rel_rms_uz},
+                      {"max_abs_uz", search.reference_max_abs_uz},
+                      {"finest_pair_difference_rel_rms_uz", search.error.difference_rel_rms_uz},
+                      {"reference_mesh_scale", reference.mesh_scale},
+                      {"reference_cells", reference.fem.result.cells},
+                      {"reference_dofs", reference.fem.result.dofs},
+                      {"levels", levels}};
+  if (search.limit >= 0) {
+    j["limit"] = search.limit;
+    j["converged"] = search.converged;
+  }
+  if (!search.stopped_by.empty()) j["stopped_by"] = search.stopped_by;
+  return j;
 }
 
 }  // namespace demfem::validation

@@ -104,17 +104,43 @@ PointDisplacements control_point_displacements(const Case& c, const Sample& samp
 /// arguments: none; a negative result: no contact, the window is everything).
 double pre_contact_window_end(const Case& c, double dem_contact_strain, double fem_self_contact_strain = -1);
 
-/// The FEM discretisation-error estimate of [reference_check]: the control-point discrepancy of a
-/// solution on the check mesh against the reference, divided by |mesh_scale^order - 1| (Richardson
-/// extrapolation; a finer check mesh gives the more trustworthy estimate where the coarse one is not yet
-/// in the asymptotic range).
-struct ReferenceError {
-  double check_rel_rms_uz = 0, check_max_abs_uz = 0;  // check mesh against the reference
-  double rel_rms_uz = 0, max_abs_uz = 0;                // the estimated error of the reference
-  std::size_t check_cells = 0, check_dofs = 0;
-  double wall_s = 0;
+/// One FEM solve of the reference search: its mesh sizes over the case's and the solution.
+struct ReferenceLevel {
+  double mesh_scale = 1;
+  FemModelRun fem;
 };
-ReferenceError estimate_reference_error(const Case& c, const PointDisplacements& reference, const PointDisplacements& check,
-                                        const fem::Result& check_result, double wall_s);
+
+/// Richardson's estimate of the errors of two solves of one problem, on meshes of sizes h and r h (r < 1),
+/// from their control-point difference d (rel. RMS of u_z, and the largest |difference| in voxels): with
+/// u_h - u = C h^p, the coarse solve is d / (1 - r^p) off and the fine one r^p d / (1 - r^p).
+struct PairError {
+  double difference_rel_rms_uz = 0, difference_max_abs_uz = 0;
+  double coarse_rel_rms_uz = 0, fine_rel_rms_uz = 0;
+  double coarse_max_abs_uz = 0, fine_max_abs_uz = 0;
+};
+PairError pair_error(const PointDisplacements& coarse, const PointDisplacements& fine, double ratio, double order);
+
+/// The FEM reference of a validation (DESIGN.md §6: no verdict against an unconverged reference; issue 13
+/// item 2). levels[0] is the solve on the case's mesh; [reference_check] adds one at mesh_scale, and while the
+/// finer of the two finest is estimated above `limit`, one another min(mesh_scale, 1 / mesh_scale) times finer
+/// (at most max_refinements, none beyond max_dofs). The reference is the case's mesh when that is within the
+/// limit, else the finest solve that is; `converged` false when none is (the finest is then the reference).
+struct ReferenceSearch {
+  std::vector<ReferenceLevel> levels;
+  std::size_t reference = 0;     // index into levels
+  bool checked = false;          // an error estimate exists
+  bool converged = true;         // the reference's estimate is within the limit (or there is no limit)
+  double limit = -1;             // a tenth of the case tolerance (negative: none)
+  PairError error;               // of the last pair solved; its fine member is the finest level
+  double reference_rel_rms_uz = 0, reference_max_abs_uz = 0;  // the estimated error of the reference
+  std::string stopped_by;        // why the search stopped short of the limit, when it did
+  const FemModelRun& fem() const { return levels[reference].fem; }
+};
+/// `first` is the solve on the case's mesh (with its ParaView output); later levels evaluate every point of
+/// the sample and search their own self-contact, so that any of them can become the reference. Collective.
+ReferenceSearch search_reference(const Case& c, const std::string& resolved_case, const Sample& sample, FemModelRun first);
+
+/// The search as the summary reports it (fem.discretisation_error).
+nlohmann::json to_json(const ReferenceSearch& search, const Case& c);
 
 }  // namespace demfem::validation

@@ -118,6 +118,22 @@ int validate_sweep(const ValidateOptions& options) {
   if (!root) return kExitOk;
 
   const PointDisplacements reference_u = control_point_displacements(c, sample, fem_u[reference]);
+  // The reference's own error (issue 13 item 2): Richardson between the two finest meshes at its degree. No
+  // model is judged against a reference above a tenth of the tolerance.
+  const double dem_limit = c.tolerances.rel_rms_uz;
+  const double fem_limit = dem_limit < 0 ? -1 : 0.1 * dem_limit;
+  nlohmann::json reference_error = nullptr;
+  bool reference_converged = true;
+  if (scales.size() >= 2) {
+    const std::size_t second = reference - degrees.size();
+    const PairError e = pair_error(control_point_displacements(c, sample, fem_u[second]), reference_u,
+                                   rows[reference].mesh_scale / rows[second].mesh_scale, c.reference_check.order);
+    reference_converged = fem_limit < 0 || e.fine_rel_rms_uz <= fem_limit;
+    reference_error = {{"rel_rms_uz", e.fine_rel_rms_uz},
+                       {"from", fmt::format("{} against {}", rows[second].label, rows[reference].label)},
+                       {"limit", fem_limit < 0 ? nlohmann::json(nullptr) : nlohmann::json(fem_limit)},
+                       {"converged", reference_converged}};
+  }
   const double predicted_window = pre_contact_window_end(c, -1);
   for (std::size_t k = 0; k < rows.size(); ++k)
     rows[k].metrics = compare(control_point_displacements(c, sample, fem_u[k]), reference_u, predicted_window);
@@ -136,17 +152,17 @@ int validate_sweep(const ValidateOptions& options) {
     rows.push_back(row);
   }
 
-  const double dem_limit = c.tolerances.rel_rms_uz;
-  const double fem_limit = dem_limit < 0 ? -1 : 0.1 * dem_limit;
-  write_sweep_csv(out + "/sweep.csv", rows, dem_limit, fem_limit);
+  write_sweep_csv(out + "/sweep.csv", rows, reference_converged ? dem_limit : -1, reference_converged ? fem_limit : -1);
   nlohmann::json summary;
   summary["case"] = c.name;
   summary["quick"] = options.quick;
   summary["reference"] = row_json(rows[reference]);
+  summary["reference"]["discretisation_error"] = reference_error;
+  summary["verdict"] = reference_converged ? "judged against the reference" : "not judged: reference not converged";
   summary["dem_limit_rel_rms_uz"] = dem_limit < 0 ? nlohmann::json(nullptr) : nlohmann::json(dem_limit);
   summary["fem_limit_rel_rms_uz"] = fem_limit < 0 ? nlohmann::json(nullptr) : nlohmann::json(fem_limit);
   for (const auto& [model, limit] : {std::pair{"DEM", dem_limit}, std::pair{"FEM", fem_limit}}) {
-    const std::optional<std::size_t> best = cheapest_within(rows, model, limit);
+    const std::optional<std::size_t> best = reference_converged ? cheapest_within(rows, model, limit) : std::nullopt;
     summary[std::string("cheapest_") + model] = best ? row_json(rows[*best]) : nlohmann::json(nullptr);
   }
   summary["runs"] = nlohmann::json::array();
@@ -171,6 +187,13 @@ int validate_sweep(const ValidateOptions& options) {
     const nlohmann::json& best = summary[std::string("cheapest_") + model];
     std::cout << fmt::format("cheapest {} within {}: {}\n", model, summary[std::string(model) == "DEM" ? "dem_limit_rel_rms_uz" : "fem_limit_rel_rms_uz"].dump(),
                              best.is_null() ? std::string("none") : best["label"].get<std::string>());
+  }
+  if (!reference_converged) {
+    std::cout << fmt::format("NOT JUDGED: the reference's own error, {:.4f}, is above a tenth of the tolerance ({:.4f}); add a "
+                             "finer mesh to sweep.mesh_scales\n",
+                             reference_error["rel_rms_uz"].get<double>(), fem_limit);
+    std::cout << "-> " << out << "/sweep.csv, pareto.png\n";
+    return kExitNotJudged;
   }
   std::cout << "-> " << out << "/sweep.csv, pareto.png\n";
   return kExitOk;

@@ -112,6 +112,13 @@ GeometrySpec read_geometry(const toml::table& table, const fs::path& case_dir) {
       g.read.phase.solid_values.push_back(int(v));
     }
     if (r.find("threshold")) g.read.phase.threshold = r.number("threshold", 0);
+    const std::vector<double> crop = r.numbers("crop");
+    if (!crop.empty()) {
+      if (crop.size() != 6 || std::any_of(crop.begin(), crop.end(), [](double v) { return v != std::floor(v) || v < 0; }))
+        throw InputError("geometry.crop needs six non-negative integers [x0, y0, z0, nx, ny, nz]");
+      g.read.crop = meshing::Crop{{std::int64_t(crop[0]), std::int64_t(crop[1]), std::int64_t(crop[2])},
+                                  {std::int64_t(crop[3]), std::int64_t(crop[4]), std::int64_t(crop[5])}};
+    }
   } else {
     throw InputError(fmt::format("geometry.source must be \"generator\" or \"file\", got \"{}\"", source));
   }
@@ -150,6 +157,11 @@ ReferenceCheck read_reference_check(const toml::table* table) {
   TableReader r(*table, "reference_check");
   check.mesh_scale = r.number("mesh_scale", check.mesh_scale);
   check.order = r.number("order", check.order);
+  const double refinements = r.number("max_refinements", check.max_refinements);
+  if (refinements < 0 || refinements > 6 || refinements != std::floor(refinements))
+    throw InputError("reference_check.max_refinements must be an integer from 0 to 6");
+  check.max_refinements = int(refinements);
+  check.max_dofs = require_positive("reference_check.max_dofs", r.number("max_dofs", check.max_dofs));
   r.reject_unknown();
   if (check.mesh_scale < 0 || check.mesh_scale == 1)
     throw InputError("reference_check.mesh_scale must be positive and not 1 (or 0: no check)");
@@ -241,6 +253,7 @@ SectionSpec read_section(const toml::table* table) {
 
 meshing::Dims case_dims(const GeometrySpec& g) {
   if (g.source == GeometrySpec::Source::kGenerator) return {g.size, g.size, g.size};
+  if (g.read.crop) return g.read.crop->size;
   return g.read.dims.value_or(meshing::Dims{0, 0, 0});
 }
 

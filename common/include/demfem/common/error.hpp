@@ -19,8 +19,9 @@ class RunError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Exit codes of all demfem programs (DESIGN.md §6: 0 pass, 1 outside tolerance, 2 bad input).
-enum ExitCode : int { kExitOk = 0, kExitOutsideTolerance = 1, kExitBadInput = 2, kExitRunFailed = 3 };
+/// Exit codes of all demfem programs (DESIGN.md §6: 0 pass, 1 outside tolerance, 2 bad input, 3 run failed;
+/// 4: `validate` ran but gives no verdict, its FEM reference not converged within the case's budget).
+enum ExitCode : int { kExitOk = 0, kExitOutsideTolerance = 1, kExitBadInput = 2, kExitRunFailed = 3, kExitNotJudged = 4 };
 
 /// Throws InputError("<name> is not a finite number") unless value is finite.
 double require_finite(const std::string& name, double value);

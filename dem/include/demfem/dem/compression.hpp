@@ -19,11 +19,17 @@ namespace demfem::dem {
 
 struct CompressionRequest {
   std::vector<Sphere> spheres;
+  /// The bonds and plate faces of the solid (rows of `spheres`), needed by bond_rule = solid_neck: the bottom
+  /// faces press on the bottom wall, the top ones on the top wall.
+  BondNetwork network;
   DemParameters params;
   double target_strain = 0;                      ///< run until the top wall has compressed the sample this much
   std::vector<double> record_strains;            ///< control points and frames at these strains (the target is added)
   std::vector<Vec3> control_points;              ///< voxel coordinates
   std::vector<std::string> control_point_names;  ///< column `point` of points.csv; empty: 0, 1, ...
+  /// The sphere (row of `spheres`) each control point moves with, where the caller knows which sphere's part
+  /// of the solid holds it (meshing/solid_network.hpp); empty: carrier_sphere decides.
+  std::vector<std::int32_t> control_point_carriers;
   std::string out_dir;                           ///< frames go to out_dir/frames; empty: no files
   bool progress = false;                         ///< report progress on stderr for runs longer than a few seconds
 };
@@ -49,6 +55,20 @@ struct ContactEvent {
   /// The shortest path between the two through the initial bond graph exceeds pore_closing_ratio x
   /// centre_distance (or does not exist): the contact closes a pore rather than a gap within one grain.
   bool pore_closing = false;
+};
+
+/// How the sample stood when a record strain was recorded (CompressionParams::record_hold).
+struct RecordState {
+  double strain = 0;
+  std::int64_t step = 0;
+  std::int64_t hold_steps = 0;  ///< steps the plate stood still before recording (0: recorded in passing)
+  bool converged = true;        ///< the hold reached hold_tolerance (false: it ran out of hold_transit_times)
+  double quasi_static_index = 0;  ///< kinetic / elastic energy
+  double force_imbalance = 0;     ///< |F_top + F_bottom| / max(|F_top|, |F_bottom|)
+  /// Motion still to come when recorded, relative: the RMS spread of the spheres' z over the last hold window over
+  /// their RMS z displacement, extrapolated by the shrinking of the spread from the window before (compression.cpp).
+  double motion = 0;
+  double stress_zz = 0;           ///< as in stress_strain.csv
 };
 
 /// Displacement of one control point at one recorded strain.
@@ -99,6 +119,7 @@ class CompressionRun {
   const std::vector<std::int32_t>& sphere_rows() const { return sphere_rows_; }
   const std::vector<StressStrainRow>& rows() const { return rows_; }
   const std::vector<PointRecord>& point_records() const { return point_records_; }
+  const std::vector<RecordState>& record_states() const { return record_states_; }
   double strain() const;
   double loading_velocity() const { return loading_velocity_; }
   double sample_height() const { return height_; }
@@ -118,6 +139,15 @@ class CompressionRun {
   void classify_new_contacts();
   void record_row();
   void record_strain_crossings(double previous_strain);
+  /// Control points, frame and record state at the current state for record strain `target`.
+  void record_state(double target, std::int64_t hold_steps, bool converged, double motion);
+  /// Plate-force imbalance and kinetic over elastic energy now (RecordState).
+  std::pair<double, double> equilibrium_measures() const;
+  /// Mean of the two plates' loads over the loaded area, compression positive.
+  double stress_zz() const;
+  /// One check of a hold: widens the spheres' z range of the window; at the window's end returns the motion
+  /// measure (RecordState::motion) and starts a new window, otherwise a negative number.
+  double hold_check(bool window_end);
   void update_control_displacements(std::vector<Vec3>& out) const;
   void write_frame(double strain);
 
@@ -138,6 +168,11 @@ class CompressionRun {
   std::vector<PointRecord> point_records_;
   std::vector<std::pair<double, std::string>> frames_;
   std::uint64_t next_record_ = 0;
+  std::vector<RecordState> record_states_;
+  bool holding_ = false;           // the plate stands at record_strains_[next_record_]
+  std::int64_t hold_start_step_ = 0;
+  double hold_kinetic_ = 0, hold_previous_motion_ = 0;
+  std::vector<double> hold_low_z_, hold_high_z_;  // the spheres' z range in the current hold window
   std::vector<PairKey> contacts_seen_;  // every pair found in contact so far, sorted
   std::optional<ContactEvent> first_contact_, first_pore_closing_;
   std::int64_t pore_closing_contacts_ = 0;

@@ -14,6 +14,11 @@ namespace demfem::dem {
 /// L in k = E A / L: the paper's centre distance at creation, or PFC5+'s radius sum (dem-model.md §1.3).
 enum class StiffnessLength { kCreationDistance, kRadiusSum };
 
+/// Which pairs are bonded at the start and with what section (issue 13): the necks of the solid, each with
+/// the area its two spheres share (meshing/solid_network.hpp; the model's sphere CSV needs its bond network),
+/// or every pair within bond_gap with A = pi min(R)^2 (PFC ball-ball, the paper's rule).
+enum class BondRule { kSolidNeck, kSurfaceGap };
+
 /// Physics of the engine (particles, laws, time step, neighbour search).
 struct EngineParams {
   ParallelBondParams bond;
@@ -21,7 +26,8 @@ struct EngineParams {
   LinearContactParams bonded_linear{2e6, 1.0, 0.577, 0.5, 0.5};
   /// Linear contact model for sphere-wall contacts and contacts created during loading (Table 1: mu = 0).
   LinearContactParams contact{2e6, 1.0, 0.0, 0.5, 0.5};
-  double bond_gap = 0.1;               ///< pairs with surface gap <= this are bonded at the start
+  BondRule bond_rule = BondRule::kSolidNeck;
+  double bond_gap = 0.1;               ///< surface_gap rule: pairs with surface gap <= this are bonded at the start
   double contact_reference_gap = 0.1;  ///< g_r: a new or wall contact is active while its gap <= g_r
   double density = 2700;
   double mass_scale = 1.0;     ///< multiplies every mass and moment of inertia
@@ -55,6 +61,15 @@ struct CompressionParams {
   double modulus_strain_from = std::numeric_limits<double>::quiet_NaN();  ///< NaN: 0.25 x target strain
   double modulus_strain_to = std::numeric_limits<double>::quiet_NaN();    ///< NaN: 0.75 x target strain
   int stress_rows = 200;                                                  ///< rows of stress_strain.csv over the run
+  /// Quasi-static records: at every record strain the top plate stops and the sample relaxes until it is at
+  /// rest to hold_tolerance: the motion still to come (the RMS spread of the spheres' z over a window of half a
+  /// transit time, extrapolated geometrically from the last two windows) is at most tol x their RMS z
+  /// displacement and the plate forces balance to tol (|F_top + F_bottom| <= tol max|F|); at most
+  /// hold_transit_times transit times, with kinetic damping.
+  /// Control points and frames are recorded then. Off: recorded in passing, interpolated between steps.
+  bool record_hold = true;
+  double hold_tolerance = 0.02;
+  double hold_transit_times = 20.0;
   /// A new contact closes a pore when the bond path between its spheres exceeds this x their distance.
   double pore_closing_ratio = 3.0;
 

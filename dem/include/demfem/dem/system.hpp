@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "demfem/common/bond_network.hpp"
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/dem/laws/linear_contact.hpp"
 #include "demfem/dem/laws/parallel_bond.hpp"
@@ -67,6 +68,14 @@ struct Bond {
   BondState state = BondState::kIntact;
   double reference_gap = 0;     ///< gap at bonding: the linear group is force-free there (DESIGN.md §4)
   double stiffness_length = 0;  ///< L of k = E A / L (dem-model.md §1.3), fixed at bonding
+  /// Radius a of the contact area A = pi a^2 of k = E A / L, fixed at bonding: min(R1, R2) under the surface-gap
+  /// rule (dem-model.md §1.2-§1.3), sqrt(A_neck / pi) under the solid-neck rule; the bond disc is R̄ = λ a.
+  double area_radius = 0;
+  /// Where the bond acts, when not at the middle of the gap on the line of centres (solid-neck bonds act at
+  /// their facet's centroid, NeckBond::centroid): the contact point is c_i + (R_i + g/2 + arm_shift) n +
+  /// contact_offset, the offset perpendicular to n and carried with the contact plane like the shear force.
+  double arm_shift = 0;
+  Vec3 contact_offset;
   Vec3 normal;                  ///< contact normal of the last step (carries the history with the plane)
   LinearSprings linear;         ///< from L, the radii and the masses
   LinearHistory linear_history;
@@ -142,7 +151,9 @@ struct BondColumns {
   static constexpr Column3 shear_force{9};
   static constexpr Column twist_moment{12};
   static constexpr Column3 bending_moment{13};
-  static constexpr int kWidth = 16;
+  static constexpr Column area_radius{16}, arm_shift{17};
+  static constexpr Column3 contact_offset{18};
+  static constexpr int kWidth = 21;
 
   std::vector<PairKey> pair;
   std::vector<BondState> state;
@@ -195,8 +206,21 @@ struct WallContact {
   std::int32_t wall = 0, particle = 0;
   std::uint8_t active = 0;
   /// Active while the gap is at most this: the contact reference gap, or the smaller gap the sphere had at
-  /// the start, so walls placed against the sample carry no force in the reference state (DESIGN.md §4).
+  /// the start, so walls placed against the sample carry no force in the reference state (DESIGN.md §4); a
+  /// plate face's gap at the start (it presses on the plate from the first step).
   double reference_gap = 0;
+  /// a and L of k = E pi a^2 / L: the sphere's radius for both (DESIGN.md §4), or a plate face's area radius
+  /// and the centre's distance to the plate.
+  double area_radius = 0, stiffness_length = 0;
+  /// A plate face is bonded to its plate, as the FEM prescribes u_z on the whole loaded face (DESIGN.md §5):
+  /// besides the linear contact (frictionless for roller plates) it carries the normal force and the bending
+  /// moment of a parallel bond of its area (DemSystem::tie_section), so that it pulls as well as pushes, resists
+  /// tilting and is as stiff as the bonded solid next to it; it slides freely. It acts at the face's centroid on
+  /// the plate: contact_offset from the foot of the sphere's centre, in the plane.
+  std::uint8_t tied = 0;
+  Vec3 contact_offset;
+  double tie_normal_force = 0;  ///< the bond part, compression positive
+  Vec3 bending_moment;          ///< of the bond part, on the sphere
   LinearSprings springs;
   LinearHistory history;
 };
@@ -262,8 +286,18 @@ class DemSystem {
   void add_wall(const Wall& wall);
   /// The particle moves with this velocity from now on and is not integrated (platen spheres).
   void prescribe_velocity(std::size_t particle, const Vec3& velocity);
-  /// Installs parallel bonds on every pair with surface gap <= bond_gap (DESIGN.md §4).
+  /// Installs parallel bonds on every pair with surface gap <= bond_gap (DESIGN.md §4), sections pi min(R)^2.
   void bond_initial_contacts();
+  /// Installs parallel bonds on the necks of the solid (sphere numbers of this system), each with the neck's
+  /// area as its section (meshing/solid_network.hpp), and keeps every other pair within the contact reference
+  /// gap at the start out of contact: those spheres share the solid through the spheres between them, and a
+  /// contact of theirs would press on an overlap that is no new contact. No periodic axes.
+  void bond_necks(const std::vector<NeckBond>& necks);
+  /// Sphere `particle` is tied to wall `wall` with contact area `area` centred at `centroid` (a point of the
+  /// wall; a plate face of the solid network): the contact is active from the start at its initial gap, and
+  /// besides the linear contact (k = E area / L, L the centre's distance to the wall) carries a parallel bond's
+  /// normal force and bending moment on that area (WallContact::tied). Before initialize().
+  void add_plate_face(std::size_t wall, std::size_t particle, double area, const Vec3& centroid);
   /// Chooses or checks the time step, builds neighbour lists and evaluates the initial forces.
   /// Throws InputError if a requested time step exceeds the stable limit.
   void initialize();
@@ -299,6 +333,8 @@ class DemSystem {
   /// Force the spheres exert on wall w (sum over its contacts, fixed order).
   Vec3 wall_force(std::size_t w) const { return wall_forces_[w]; }
   double kinetic_energy() const;
+  /// Sets every integrated sphere's velocity and spin to zero (kinetic damping of a relaxation).
+  void stop_motion();
   /// Strain energy in all linear springs and bonds.
   double elastic_energy() const;
   InteractionCounts counts() const;
@@ -311,6 +347,11 @@ class DemSystem {
   void load_checkpoint(std::istream& in);
 
  private:
+  /// A bond on the pair as it is now (force-free reference state, DESIGN.md §4) with contact area radius a,
+  /// acting at `centroid` when given (else at the middle of the gap on the line of centres).
+  Bond initial_bond(const PairKey& key, double area_radius, const Vec3* centroid = nullptr) const;
+  void install_bonds(const std::vector<Bond>& bonds);
+  void raise_inertia_to_arm(std::size_t k, double arm);
   void rebuild_neighbours();
   void collect_pairs(double extra_range, std::vector<PairKey>& out);
   void build_interaction_index();
@@ -325,12 +366,17 @@ class DemSystem {
     sphere_state_.set(k, particles_);
   }
   /// Pass-1 force work on the interactions lo .. hi - 1 that fall in the pack starting at `first` (system.cpp).
+  template <bool kOffsetContacts>
   void bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt,
                  const BondStrength& strength);
   void contact_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt);
   void prefetch_pieces(const std::vector<PairKey>& pairs, std::size_t first) const;
   double stable_limit() const;
   double stiffness_length(double radius_i, double radius_j, double distance) const;
+  /// The parallel-bond section of a plate tie (WallContact::tied): its area radius and L.
+  BondSection tie_section(const WallContact& contact) const {
+    return make_bond_section(params_.bond, contact.area_radius, contact.stiffness_length);
+  }
   double contact_mass(std::size_t i, std::size_t j) const;
 
   EngineParams params_;
@@ -346,6 +392,8 @@ class DemSystem {
   mutable std::int64_t bond_records_revision_ = -1, contact_records_revision_ = -1;
   std::vector<WallContact> wall_contacts_;
   std::vector<BondBreak> breaks_;
+  std::vector<PairKey> excluded_pairs_;   // sorted; never in contact (bond_necks)
+  std::vector<WallContact> plate_faces_;  // sorted by (particle, wall); the wall contacts they start as
 
   // Step-loop buffers, sized at rebuild so the step itself does not allocate.
   // Interactions are stored sorted by their piece 1 (wall contacts by sphere), so the sphere that owns

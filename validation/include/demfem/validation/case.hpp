@@ -53,9 +53,15 @@ struct SectionSpec {
 /// reference is solved again on a mesh whose sizes are `mesh_scale` times the case's (above 1 coarser, below
 /// 1 finer); the difference at the control points, divided by |mesh_scale^order - 1| (Richardson),
 /// estimates the reference's own error.
+/// When the estimate is above a tenth of the case tolerance the run refines (issue 13 item 2): the finer of two
+/// solves becomes the reference, with its own estimate (the pair's difference times r^p / (1 - r^p)), and while
+/// that is not enough a mesh another factor finer is solved, at most max_refinements times and up to max_dofs;
+/// a verdict that would still stand on an unconverged reference is not given.
 struct ReferenceCheck {
   double mesh_scale = 1.5;             // > 0 and not 1; 0 = no check
   double order = 2;                    // convergence order assumed for the point displacements (> 0)
+  int max_refinements = 2;             // further meshes, each min(mesh_scale, 1 / mesh_scale) times finer
+  double max_dofs = 2e6;               // no refinement whose mesh would exceed this many DoFs (estimated)
 };
 
 /// [sweep] of `validate CASE --sweep`: DEM sphere models and FEM meshes and degrees. Every sphere

@@ -11,7 +11,7 @@
 namespace demfem::dem {
 
 struct LinearContactParams {
-  double young_modulus = 2e6;         ///< E (Pa): k_n = E A / L with A = pi min(R1,R2)^2
+  double young_modulus = 2e6;         ///< E (Pa): k_n = E A / L with A = pi a^2 (make_linear_springs)
   double stiffness_ratio = 1.0;       ///< k* = k_n / k_s
   double friction = 0.0;              ///< mu: Coulomb limit |F_s| <= mu F_n
   double normal_damping_ratio = 0.5;  ///< beta_n: c_n = 2 beta_n sqrt(m_c k_n)
@@ -38,8 +38,9 @@ struct LinearSpringsT {
 };
 using LinearSprings = LinearSpringsT<double>;
 
-/// Deformability form k_n = E pi r^2 / L (dem-model.md §1.3; r = min radius, or R for a wall;
-/// L = the stiffness length chosen by the engine), k_s = k_n / k*, and the dashpots
+/// Deformability form k_n = E pi a^2 / L (dem-model.md §1.3; a = min radius, or R for a wall, or the radius
+/// of a solid neck's or plate face's area; L = the stiffness length chosen by the engine), k_s = k_n / k*, and
+/// the dashpots
 /// c = 2 beta sqrt(m_c k) with m_c the contact's reduced mass (dem-model.md §1.4).
 template <class T>
 LinearSpringsT<T> make_linear_springs(const LinearContactParams& p, const T& area_radius, const T& length,

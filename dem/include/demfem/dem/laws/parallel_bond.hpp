@@ -52,13 +52,14 @@ struct BondSectionT {
 };
 using BondSection = BondSectionT<double>;
 
-/// Section of a bond between spheres of radii whose minimum is min_radius (ball-ball; dem-model.md §1.2)
-/// with stiffness length L (dem-model.md §1.3): R̄ = λ min_radius, k̄_n = Ē*/L, k̄_s = k̄_n/κ̄*. The engine
-/// stores only L and derives the section every step, which moves fewer bytes than loading it.
+/// Section of a bond whose contact area has radius a with stiffness length L (dem-model.md §1.2-§1.3):
+/// R̄ = λ a, k̄_n = Ē*/L, k̄_s = k̄_n/κ̄*. Ball-ball PFC takes a = min(R1, R2); a bond on a neck of the solid
+/// takes the neck's area (meshing/solid_network.hpp). The engine stores a and L and derives the section
+/// every step, which moves fewer bytes than loading it.
 template <class T>
-BondSectionT<T> make_bond_section(const ParallelBondParams& p, const T& min_radius, const T& length) {
+BondSectionT<T> make_bond_section(const ParallelBondParams& p, const T& area_radius, const T& length) {
   BondSectionT<T> b;
-  b.radius = p.radius_multiplier * min_radius;
+  b.radius = p.radius_multiplier * area_radius;
   b.area = kPi * b.radius * b.radius;
   b.inertia = 0.25 * b.area * b.radius * b.radius;
   b.polar_inertia = 2.0 * b.inertia;
