@@ -2,6 +2,7 @@
 // subcommands; this file only wires them together and maps errors to exit codes.
 #include <CLI/CLI.hpp>
 
+#include "demfem/common/cli_exit.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/dem/cli.hpp"
@@ -26,8 +27,7 @@ int main(int argc, char** argv) {
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-      const int code = app.exit(e);
-      return code == 0 ? demfem::kExitOk : demfem::kExitBadInput;
+      return demfem::exit_on_parse_error(app, e, "demfem");
     }
     return exit_code;
   });

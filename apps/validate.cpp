@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "demfem/common/cli_exit.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/fem/mpi.hpp"
@@ -49,14 +50,18 @@ int main(int argc, char** argv) {
     app.add_flag("--quick", options.quick, "coarse models from the case's [quick] table (used by the tests)");
     bool sweep = false;
     app.add_flag("--sweep", sweep, "speed against accuracy: the DEM and FEM variants of the case's [sweep] -> sweep.csv, pareto.png");
+    bool crops = false;
+    app.add_flag("--crops", crops, "the case on seeded random cubes of its image ([crops] count, size, seed) -> crops.csv, crops.json")
+        ->excludes("--sweep");
+    app.add_flag("--split", options.split,
+                 "also solve the FEM on the union of the DEM's spheres when the case passes (it always runs when it does not)");
     app.add_option("--set", options.overrides, "override a case value, e.g. --set spheres.eps=0.5 --set fem.degree=1");
     app.add_option("--threads", options.threads, "OpenMP threads (DEM, sphere model)");
     app.add_option("--cases-dir", cases_dir, "folder with the case files")->capture_default_str();
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-      const int code = app.exit(e);
-      return code == 0 ? kExitOk : kExitBadInput;
+      return demfem::exit_on_parse_error(app, e, "validate");
     }
     const std::vector<std::string> names = validation::list_cases(cases_dir);
     if (which == "list") {
@@ -69,8 +74,10 @@ int main(int argc, char** argv) {
     int status = kExitOk;
     for (const std::string& name : todo) {
       options.case_path = case_file(cases_dir, name);
-      options.out_dir = out.empty() ? "results/" + fs::path(options.case_path).stem().string() + (sweep ? "-sweep" : "") : out;
-      status = std::max(status, sweep ? validation::validate_sweep(options) : validation::validate_case(options));
+      options.out_dir = out.empty() ? "results/" + fs::path(options.case_path).stem().string() + (sweep ? "-sweep" : crops ? "-crops" : "") : out;
+      status = std::max(status, sweep   ? validation::validate_sweep(options)
+                                : crops ? validation::validate_crops(options)
+                                        : validation::validate_case(options));
     }
     return status;
   });

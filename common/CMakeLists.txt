@@ -7,6 +7,7 @@ add_library(demfem_common
   src/bond_network.cpp
 )
 target_include_directories(demfem_common PUBLIC include)
-target_link_libraries(demfem_common PUBLIC nlohmann_json::nlohmann_json fmt::fmt)
+# OpenMP only so that run_info reports the thread count the run had (omp_get_max_threads).
+target_link_libraries(demfem_common PUBLIC nlohmann_json::nlohmann_json fmt::fmt PRIVATE OpenMP::OpenMP_CXX)
 target_compile_definitions(demfem_common PRIVATE DEMFEM_VERSION="${PROJECT_VERSION}")
 demfem_warnings(demfem_common)

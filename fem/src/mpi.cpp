@@ -59,6 +59,12 @@ void broadcast_points(std::vector<std::array<double, 3>>& points) {
   MPI_Bcast(points.data(), static_cast<int>(3 * count), MPI_DOUBLE, 0, MPI_COMM_WORLD);
 }
 
+bool broadcast_flag(bool flag) {
+  int value = flag ? 1 : 0;
+  MPI_Bcast(&value, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  return value != 0;
+}
+
 void on_root_then_share(const std::function<void()>& work) {
   int kind = 0;  // 0 ok, 2 input error, 3 run error, 4 other
   std::string message;

@@ -20,6 +20,15 @@
 namespace demfem::meshing {
 namespace {
 
+/// A count of Monte Carlo points: CLI11 reads "-5" into an unsigned option as 2^64 - 5, so the text itself must be
+/// a positive whole number.
+const CLI::Validator kPositiveCount(
+    [](const std::string& text) {
+      const bool digits = !text.empty() && text.find_first_not_of("0123456789") == std::string::npos;
+      return digits && text.find_first_not_of('0') != std::string::npos ? std::string() : "must be a positive whole number, not " + text;
+    },
+    "COUNT");
+
 void add_generate(CLI::App& app, int& exit_code) {
   struct Args {
     std::string lattice, out, sites_csv;
@@ -80,6 +89,8 @@ void add_spheres(CLI::App& app, int& exit_code) {
     double r_max = 0, r_min = 0;
     bool outside_solid = false;
     bool clean = false;
+    bool automatic = false;
+    double budget = kAutoSpheresPerSolidVoxel;
     FidelityOptions fidelity;
     std::string out, stats, vtp, network;
   };
@@ -89,10 +100,15 @@ void add_spheres(CLI::App& app, int& exit_code) {
   cmd->add_option("--eps", args->params.eps, "relaxation ε >= 0")->capture_default_str();
   cmd->add_option("--rmax", args->r_max, "largest sphere radius (cut to k + 0.5)");
   cmd->add_option("--rmin", args->r_min, "drop kept spheres with r < RMIN");
+  cmd->add_flag("--auto", args->automatic,
+                "choose eps, R_max and R_min: eps 1, R_min 1 and the finest R_max within the sphere budget (issue 13)");
+  cmd->add_option("--auto-budget", args->budget, "spheres per solid voxel that --auto may use")->capture_default_str();
   cmd->add_flag("--outside-solid", args->outside_solid, "treat the region outside the image as solid");
   cmd->add_flag("--clean", args->clean,
                 "keep only the solid that connects the loaded faces z = 0 and z = nz (the rule both models share)");
-  cmd->add_option("--mc-samples", args->fidelity.mc_samples, "Monte Carlo points for the volume loss")->capture_default_str();
+  cmd->add_option("--mc-samples", args->fidelity.mc_samples, "Monte Carlo points for the volume loss")
+      ->check(kPositiveCount)
+      ->capture_default_str();
   cmd->add_option("--seed", args->fidelity.seed, "Monte Carlo seed")->capture_default_str();
   cmd->add_option("--out", args->out, "sphere CSV (x,y,z,r in voxel units)")->required();
   cmd->add_option("--stats", args->stats, "statistics JSON");
@@ -105,6 +121,8 @@ void add_spheres(CLI::App& app, int& exit_code) {
     if (cmd->count("--rmax")) params.r_max = args->r_max;
     if (cmd->count("--rmin")) params.r_min = args->r_min;
     params.outside = args->outside_solid ? OutsideIs::kSolid : OutsideIs::kVoid;
+    if (args->automatic && (cmd->count("--eps") || cmd->count("--rmax") || cmd->count("--rmin")))
+      throw InputError("--auto chooses eps, R_max and R_min itself: give either --auto or those");
     params.validate();
     VoxelImage image = args->image.read();
     nlohmann::json cleaning;
@@ -112,6 +130,17 @@ void add_spheres(CLI::App& app, int& exit_code) {
       CleanedSolid cleaned = clean_solid(image);
       cleaning = to_json(cleaned.report);
       image = std::move(cleaned.image);
+    }
+    nlohmann::json choice;
+    if (args->automatic) {
+      const AutoSphereChoice chosen = choose_sphere_model(image, args->budget, params.outside);
+      params = chosen.params;
+      choice = {{"spheres", chosen.spheres}, {"budget", chosen.budget}, {"within_budget", chosen.within_budget}};
+      for (const auto& [r_max, count] : chosen.candidates)
+        choice["candidates"].push_back({{"r_max", r_max > 0 ? nlohmann::json(r_max) : nlohmann::json(nullptr)}, {"spheres", count}});
+      std::cout << fmt::format("--auto: eps {}, R_max {}, R_min {} ({} spheres; the budget {}{})\n", params.eps,
+                               params.r_max ? fmt::format("{}", *params.r_max) : "none", *params.r_min, chosen.spheres,
+                               chosen.budget, chosen.within_budget ? "" : " is below even the coarsest model");
     }
     const SphereRun run = run_sphere_model(image, params, args->fidelity);
     write_spheres_csv(args->out, run.spheres);
@@ -125,6 +154,7 @@ void add_spheres(CLI::App& app, int& exit_code) {
     if (!args->stats.empty()) {
       nlohmann::json stats = sphere_stats_json(image, params, args->fidelity, run);
       if (args->clean) stats["solid_cleaning"] = cleaning;
+      if (!choice.is_null()) stats["auto"] = choice;
       if (!network_stats.is_null()) stats["bond_network"] = network_stats;
       write_json(args->stats, stats);
     }
@@ -150,7 +180,9 @@ void add_sweep(CLI::App& app, int& exit_code) {
   cmd->add_option("--eps", args->spec.eps, "ε values")->delimiter(',')->capture_default_str();
   cmd->add_option("--rmax", args->spec.r_max, "R_max values")->delimiter(',')->capture_default_str();
   cmd->add_option("--rmin", args->spec.r_min, "R_min values (0 = none)")->delimiter(',')->capture_default_str();
-  cmd->add_option("--mc-samples", args->spec.fidelity.mc_samples, "Monte Carlo points per model")->capture_default_str();
+  cmd->add_option("--mc-samples", args->spec.fidelity.mc_samples, "Monte Carlo points per model")
+      ->check(kPositiveCount)
+      ->capture_default_str();
   cmd->add_option("--seed", args->spec.fidelity.seed, "Monte Carlo seed")->capture_default_str();
   cmd->add_option("--out", args->out_dir, "output folder (sweep.csv, sweep.json, PNG plots)")->required();
   cmd->add_flag("--no-plots", args->no_plots, "write the CSV only");

@@ -1,5 +1,7 @@
 #include "demfem/meshing/image_cli.hpp"
 
+#include <cmath>
+
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -14,6 +16,7 @@ ReadOptions ImageArgs::options() const {
     options.dims = Dims{dims[0], dims[1], dims[2]};
   }
   options.phase.solid_values = solid_values;
+  if (std::isnan(threshold)) throw InputError("--threshold is not a number (nan)");
   if (threshold >= 0) options.phase.threshold = threshold;
   if (!crop.empty()) {
     if (crop.size() != 6) throw InputError("--crop needs six values X0 Y0 Z0 NX NY NZ");
@@ -23,6 +26,7 @@ ReadOptions ImageArgs::options() const {
 }
 
 VoxelImage ImageArgs::read() const {
+  if (voxel_size_m != 0) require_positive("--voxel-size", voxel_size_m);
   VoxelImage image = read_image(path, options());
   if (voxel_size_m > 0) image.voxel_size_m = voxel_size_m;
   return image;

@@ -78,7 +78,9 @@ std::vector<VoxelSphere> reduce_spheres(const VoxelImage& image, const std::vect
     kept.push_back({a, radii[a]});
     const double r_a = radii[a] + 0.5;
     // Every remaining B has R_B <= R_A, so R_A - R_B + ε R_B <= max(R_A, ε R_A): the search cube.
-    const double reach_max = std::max(r_a, eps * r_a);
+    // No partner lies farther than the image's diagonal, so the reach is cut there (a huge eps would overflow the
+    // integer half-width otherwise).
+    const double reach_max = std::min(std::max(r_a, eps * r_a), double(nx + ny + nz));
     const auto half = static_cast<std::int64_t>(std::floor(reach_max));
     const std::int64_t ai = a % nx, aj = (a / nx) % ny, ak = a / (nx * ny);
     for (std::int64_t k = std::max<std::int64_t>(0, ak - half); k <= std::min(nz - 1, ak + half); ++k) {
@@ -140,6 +142,33 @@ std::vector<Sphere> to_spheres(const VoxelImage& image, const std::vector<VoxelS
     spheres.push_back({double(v % nx) + 0.5, double((v / nx) % ny) + 0.5, double(v / (nx * ny)) + 0.5, s.radius()});
   }
   return spheres;
+}
+
+AutoSphereChoice choose_sphere_model(const VoxelImage& solid, double spheres_per_solid_voxel, OutsideIs outside) {
+  require_positive("spheres per solid voxel", spheres_per_solid_voxel);
+  AutoSphereChoice choice;
+  choice.budget = static_cast<std::size_t>(std::max(1.0, spheres_per_solid_voxel * static_cast<double>(solid.count_solid())));
+  SphereModelParams p;
+  p.eps = 1.0;
+  p.r_min = 1.0;
+  p.outside = outside;
+  // Finest first: the first model within the budget is the choice; none at all (0) is the coarsest. When none is
+  // within it, the model with the fewest spheres.
+  std::optional<std::size_t> fewest;
+  for (const double r_max : {1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 8.5, 10.5, 14.5, 0.0}) {
+    if (r_max > 0) p.r_max = r_max; else p.r_max.reset();
+    const std::size_t count = build_sphere_model(solid, p).kept.size();
+    choice.candidates.emplace_back(r_max, count);
+    if (count <= choice.budget) {
+      choice.params = p;
+      choice.spheres = count;
+      return choice;
+    }
+    if (!fewest || count < *fewest) fewest = count, choice.params = p;
+  }
+  choice.within_budget = false;
+  choice.spheres = *fewest;
+  return choice;
 }
 
 }  // namespace demfem::meshing

@@ -105,6 +105,35 @@ TEST(Cli, BadImagesGiveOneLineAndExitTwo) {
   expect_bad_input(empty + " --dims 3 3 3", "no solid");
   expect_bad_input(berea() + " --dims 100 100 100 --eps nan", "eps");
   expect_bad_input(berea() + " --dims 100 100 100 --rmax 0.2", "r_max");
+  // Issue 14 items 6 and 8: a negative count no longer wraps to 2^64 - 5, NaN no longer passes for a number.
+  expect_bad_input(berea() + " --dims 100 100 100 --mc-samples -5", "--mc-samples");
+  expect_bad_input(berea() + " --dims 100 100 100 --threshold nan", "--threshold");
+  expect_bad_input(berea() + " --dims 100 100 100 --voxel-size nan", "--voxel-size");
+}
+
+TEST(Cli, HugeEpsKeepsOnlyWhatNoLargerSphereRemoves) {
+  // eps 1e18 once overflowed the search half-width (float -> int64) and skipped the reduction. With every sphere
+  // in reach of every larger one, a kept sphere is one no larger kept sphere removes: on a solid 6^3 cube, whose
+  // distance map peaks in the middle, far fewer than the 216 voxels.
+  const std::string cube = write_bytes("cube.raw", std::vector<unsigned char>(216, 1));
+  const fs::path out = scratch() / "huge_eps.csv";
+  const Result huge = run("spheres " + cube + " --dims 6 6 6 --eps 1e18 --mc-samples 1000 --out " + out.string());
+  ASSERT_EQ(huge.status, 0) << huge.output;
+  const std::size_t kept = demfem::read_spheres_csv(out.string()).size();
+  const Result two = run("spheres " + cube + " --dims 6 6 6 --eps 1000 --mc-samples 1000 --out " + out.string());
+  ASSERT_EQ(two.status, 0) << two.output;
+  EXPECT_EQ(kept, demfem::read_spheres_csv(out.string()).size());  // beyond the image's size eps changes nothing
+  EXPECT_LT(kept, 216u / 4);
+}
+
+TEST(Cli, RunInfoSaysHowManyThreadsTheRunHad) {
+  // Issue 14 item 9: the run-info unit was compiled without OpenMP and always said 1.
+  const fs::path out = scratch() / "threads.csv", stats = scratch() / "threads.json";
+  const Result r = demfem::testing::run_command("OMP_NUM_THREADS=2 " + std::string(DEMFEM_BINARY) + " spheres " + berea() +
+                                                " --dims 100 100 100 --eps 1 --mc-samples 1000 --out " + out.string() +
+                                                " --stats " + stats.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(demfem::read_json(stats.string())["run"]["openmp_threads"], 2);
 }
 
 TEST(Cli, ThresholdSelectsTheSolidOfAGreyImage) {

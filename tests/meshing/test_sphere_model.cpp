@@ -323,3 +323,29 @@ TEST(Fidelity, VoxelAgreementOfIdenticalAndDisjointImages) {
   EXPECT_DOUBLE_EQ(half.dice, 0.5);
   EXPECT_DOUBLE_EQ(half.porosity_image, 62.0 / 64.0);
 }
+
+TEST(SphereModelOnRock, AutoPicksTheFinestModelWithinTheBudget) {
+  const VoxelImage image = berea_or_skip();
+  if (image.size() == 0) GTEST_SKIP() << "cases/sandstone/berea_icl_100.raw missing";
+  const AutoSphereChoice choice = choose_sphere_model(image, kAutoSpheresPerSolidVoxel, OutsideIs::kVoid);
+  ASSERT_TRUE(choice.within_budget);
+  ASSERT_GE(choice.candidates.size(), 1u);
+  EXPECT_EQ(choice.params.eps, 1.0);
+  EXPECT_EQ(choice.params.r_min, 1.0);
+  EXPECT_LE(choice.spheres, choice.budget);
+  EXPECT_EQ(choice.budget, std::size_t(kAutoSpheresPerSolidVoxel * double(image.count_solid())));
+  // Each candidate tried before the choice is finer (smaller R_max) and over the budget; the chosen count is
+  // what build_sphere_model gives for the chosen parameters.
+  for (std::size_t k = 0; k + 1 < choice.candidates.size(); ++k) {
+    EXPECT_GT(choice.candidates[k].second, choice.budget);
+    EXPECT_LT(choice.candidates[k].first, choice.candidates.back().first);
+  }
+  EXPECT_EQ(build_sphere_model(image, choice.params).kept.size(), choice.spheres);
+  // A budget below even the coarsest model says so instead of pretending.
+  const AutoSphereChoice tight = choose_sphere_model(image, 1e-7, OutsideIs::kVoid);
+  EXPECT_FALSE(tight.within_budget);
+  ASSERT_EQ(tight.candidates.size(), 10u);  // every R_max tried
+  for (const auto& [r_max, count] : tight.candidates) EXPECT_LE(tight.spheres, count);
+  EXPECT_EQ(build_sphere_model(image, tight.params).kept.size(), tight.spheres);
+  EXPECT_THROW(choose_sphere_model(image, std::nan(""), OutsideIs::kVoid), InputError);
+}

@@ -1,5 +1,6 @@
 // validate as a user and as CI meet it: the quick cases stay inside their tolerances, the
 // outputs agree with each other, the FEM reacts to the case, bad case files exit with 2.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -77,6 +78,17 @@ void expect_consistent_outputs(const fs::path& dir) {
   EXPECT_TRUE(fs::exists(dir / "dem" / "dem.pvd"));
   EXPECT_TRUE(fs::exists(dir / "fem" / "fem.pvd"));
   for (const char* key : {"demfem", "deal.II", "PETSc"}) EXPECT_TRUE(summary["versions"].contains(key)) << key;
+  // The section plane's field figures beside the control points': as many points as section_uz.csv has per model
+  // and strain.
+  std::ifstream section(dir / "section_uz.csv");
+  std::string line;
+  std::getline(section, line);
+  std::map<std::string, int> per_model_and_strain;
+  while (std::getline(section, line)) ++per_model_and_strain[line.substr(0, line.find(',', 4))];
+  ASSERT_FALSE(per_model_and_strain.empty());
+  for (const auto& [key, count] : per_model_and_strain) EXPECT_EQ(count, summary["section_metrics"]["points"].get<int>()) << key;
+  EXPECT_GE(summary["section_metrics"]["rel_rms_uz"].get<double>(), 0.0);
+  EXPECT_LT(summary["section_metrics"]["rel_rms_uz"].get<double>(), 1.0);
 }
 
 }  // namespace
@@ -84,7 +96,8 @@ void expect_consistent_outputs(const fs::path& dir) {
 TEST(Validate, ListNamesTheShippedCases) {
   const Result r = run("list");
   EXPECT_EQ(r.status, 0);
-  for (const char* name : {"fcc", "bcc", "sandstone"}) EXPECT_NE(r.output.find(name), std::string::npos);
+  for (const char* name : {"fcc", "bcc", "sandstone", "berea_deepore", "pang_1_12", "pang_1_29"})
+    EXPECT_NE(r.output.find(name), std::string::npos) << name;
 }
 
 namespace {
@@ -270,4 +283,74 @@ TEST(Validate, SweepJudgesEveryRunAgainstTheFinestFemAndAgreesWithValidate) {
   const Result bad = run(file + " --sweep --out " + (dir / "bad").string() + " --set 'sweep.degrees=[3]'");
   EXPECT_EQ(bad.status, 2) << bad.output;
   EXPECT_NE(bad.output.find("sweep.degrees"), std::string::npos) << bad.output;
+}
+
+TEST(Validate, SplitSeparatesTheSphereGeometryFromTheBondNetwork) {
+  // --split solves the FEM on the union of the DEM's spheres: the DEM - FEM discrepancy splits into the sphere
+  // model's geometry (sphere FEM vs voxel FEM) and the network's mechanics (DEM vs sphere FEM), which bound it by
+  // the triangle inequality: total <= network (1 + geometry) + geometry.
+  const fs::path dir = scratch("split");
+  const Result r = run(tiny_case(dir) + " --split --set dem.bond_rule=surface_gap --set reference_check.mesh_scale=0 --out " +
+                       (dir / "out").string());
+  ASSERT_LE(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("split (FEM on the union of the spheres"), std::string::npos) << r.output;
+  const auto summary = demfem::read_json((dir / "out" / "summary.json").string());
+  const auto& split = summary["split"];
+  ASSERT_TRUE(split.contains("geometry_rel_rms_uz")) << split.dump();
+  const double geometry = split["geometry_rel_rms_uz"], network = split["network_rel_rms_uz"];
+  const double total = summary["metrics"]["rel_rms_uz"];
+  EXPECT_GT(geometry, 0.0);
+  EXPECT_LT(geometry, 0.2);  // the union of the spheres is most of the solid
+  EXPECT_GT(network, 0.0);
+  EXPECT_LE(total, network * (1 + geometry) + geometry + 1e-12);
+  EXPECT_GT(split["union_iou"].get<double>(), 0.7);
+  EXPECT_LE(split["union_iou"].get<double>(), 1.0);
+  EXPECT_TRUE(summary["stage_wall_s"].contains("split"));
+  // With bonds on the solid's necks the DEM's geometry is the voxel solid: the split says so and solves nothing.
+  const Result neck = run(tiny_case(dir) + " --split --set reference_check.mesh_scale=0 --out " + (dir / "neck").string());
+  ASSERT_LE(neck.status, 1) << neck.output;
+  const auto neck_summary = demfem::read_json((dir / "neck" / "summary.json").string());
+  EXPECT_FALSE(neck_summary["split"]["applies"].get<bool>());
+  EXPECT_FALSE(neck_summary["stage_wall_s"].contains("split"));
+}
+
+TEST(Validate, CropsReportTheDistributionOverSeededCubesOfTheImage) {
+  // The quick pang_1_29: two 48^3 crops at seeded origins, each a validation of its own with the case's points at
+  // their fractional place; crops.json's distribution is that of the crops' own summaries.
+  const fs::path dir = scratch("crops");
+  const Result r = run("pang_1_29 --quick --crops --out " + dir.string());
+  ASSERT_TRUE(r.status == 0 || r.status == 1) << r.output;
+  const auto crops = demfem::read_json((dir / "crops.json").string());
+  ASSERT_EQ(crops["runs"].size(), 2u);
+  EXPECT_EQ(crops["crops"]["size"], 48);
+  std::vector<double> values;
+  for (const auto& run : crops["runs"]) {
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_GE(run["origin"][a].get<int>(), 0);
+      EXPECT_LE(run["origin"][a].get<int>(), 100 - 48);
+    }
+    const fs::path crop_dir = dir / run["crop"].get<std::string>();
+    const auto summary = demfem::read_json((crop_dir / "summary.json").string());
+    EXPECT_EQ(summary["case"], "pang_1_29_" + run["crop"].get<std::string>());
+    EXPECT_EQ(summary["metrics"]["rel_rms_uz"], run["rel_rms_uz"]);
+    values.push_back(run["rel_rms_uz"].get<double>());
+    // The crop and the points the crop's run was given: the origin in crops.json, P1 = 75 of 100 -> 36 of 48.
+    const auto overrides = demfem::read_json((crop_dir / "run.json").string())["overrides"];
+    const std::string crop = "geometry.crop=[" + std::to_string(run["origin"][0].get<int>()) + "," +
+                             std::to_string(run["origin"][1].get<int>()) + "," + std::to_string(run["origin"][2].get<int>()) +
+                             ",48,48,48]";
+    EXPECT_NE(std::find(overrides.begin(), overrides.end(), crop), overrides.end()) << overrides.dump();
+    EXPECT_NE(std::find(overrides.begin(), overrides.end(), "points.P1=[36,36,36]"), overrides.end()) << overrides.dump();
+  }
+  EXPECT_EQ(crops["section_pre_contact_rel_rms_uz"]["crops"], 2);
+  const auto& d = crops["rel_rms_uz"];
+  EXPECT_EQ(d["max"].get<double>(), std::max(values[0], values[1]));
+  EXPECT_EQ(d["median"].get<double>(), std::min(values[0], values[1]));  // nearest rank of two
+  std::ifstream csv(dir / "crops.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "crop,x0,y0,z0,size,status,quantity,value");
+  int rel_rows = 0;
+  while (std::getline(csv, line)) rel_rows += line.find(",rel_rms_uz,") != std::string::npos;
+  EXPECT_EQ(rel_rows, 2);
 }

@@ -41,7 +41,13 @@ const char* kMinimal = "[geometry]\nsource = \"generator\"\nlattice = \"bcc\"\ns
 }  // namespace
 
 TEST(Case, ShippedCasesLoadAndMatchTheGeneratorDefaults) {
-  EXPECT_EQ(list_cases(cases_dir()), (std::vector<std::string>{"bcc", "fcc", "sandstone"}));
+  EXPECT_EQ(list_cases(cases_dir()),
+            (std::vector<std::string>{"bcc", "berea_deepore", "fcc", "pang_1_12", "pang_1_29", "sandstone"}));
+  for (const char* rock : {"berea_deepore", "pang_1_12", "pang_1_29"}) {  // rocks the defaults were not tuned on
+    const Case c = load_case(cases_dir() + "/" + rock + ".toml");
+    EXPECT_TRUE(c.spheres_auto.enabled) << rock;
+    EXPECT_GT(c.tolerances.pre_contact_rel_rms_uz, 0) << rock;
+  }
   const Case fcc = load_case(cases_dir() + "/fcc.toml");
   const meshing::FccRadii fcc_defaults;
   EXPECT_EQ(fcc.geometry.fcc.corner, fcc_defaults.corner);
@@ -112,6 +118,10 @@ TEST(Case, BadCaseFilesNameTheProblem) {
   EXPECT_NE(error_of(std::string(kMinimal) + "[loading]\nstrains = [0, 0.02, 0.01]\n").find("increase"), std::string::npos);
   EXPECT_NE(error_of(std::string(kMinimal) + "[loading]\nboundary = \"glued\"\n").find("roller"), std::string::npos);
   EXPECT_NE(error_of(std::string(kMinimal) + "[tolerances]\nrms = 0.1\n").find("unknown key tolerances.rms"), std::string::npos);
+  // Issue 14 item 7: a negative limit was read as "not judged" and the run exited 0.
+  EXPECT_NE(error_of(std::string(kMinimal) + "[tolerances]\nrel_rms_uz = -0.1\n").find("tolerances.rel_rms_uz"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[tolerances]\nmax_abs_uz = nan\n").find("tolerances.max_abs_uz"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[crops]\nsize = 4.5\n").find("crops.size"), std::string::npos);
   EXPECT_NE(error_of(std::string(kMinimal) + "[section]\naxis = \"w\"\n").find("section.axis"), std::string::npos);
   EXPECT_THROW(load_case("/nonexistent/case.toml"), InputError);
   const Case ok = load_case(write_case("ok.toml", std::string(kMinimal) + "[dem]\n[fem]\n"));
@@ -119,4 +129,19 @@ TEST(Case, BadCaseFilesNameTheProblem) {
   ASSERT_EQ(ok.loading.strains.size(), 21u);  // the default 0, 0.005, ..., 0.1
   EXPECT_NEAR(ok.loading.strains.back(), 0.1, 1e-15);
   EXPECT_EQ(ok.loading.boundary, "roller");
+}
+
+TEST(Case, SphereModelIsAutoForImagesUnlessGiven) {
+  const std::string rock = "[geometry]\nsource = \"file\"\npath = \"" + cases_dir() +
+                           "/sandstone/berea_icl_100.raw\"\ndims = [100, 100, 100]\n";
+  EXPECT_TRUE(load_case(write_case("rock.toml", rock)).spheres_auto.enabled);
+  EXPECT_FALSE(load_case(write_case("given.toml", rock + "[spheres]\neps = 0.9\n")).spheres_auto.enabled);
+  const Case budget = load_case(write_case("budget.toml", rock + "[spheres]\nauto_spheres_per_solid_voxel = 0.05\n"));
+  EXPECT_TRUE(budget.spheres_auto.enabled);
+  EXPECT_EQ(budget.spheres_auto.spheres_per_solid_voxel, 0.05);
+  EXPECT_FALSE(load_case(write_case("lattice.toml", kMinimal)).spheres_auto.enabled);
+  EXPECT_NE(error_of(rock + "[spheres]\nauto = true\nr_max = 4.5\n").find("spheres.auto = true picks"), std::string::npos);
+  EXPECT_NE(error_of(rock + "[spheres]\nauto = 1\n").find("spheres.auto must be true or false"), std::string::npos);
+  EXPECT_NE(error_of(rock + "[spheres]\nauto_spheres_per_solid_voxel = -1\n").find("auto_spheres_per_solid_voxel"),
+            std::string::npos);
 }

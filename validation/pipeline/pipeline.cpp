@@ -1,6 +1,7 @@
 #include "pipeline.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <exception>
@@ -139,17 +140,26 @@ int validate_case(const ValidateOptions& options) {
 
   // The DEM runs on rank 0 in its own thread while every rank meshes and solves the FEM: the two models
   // share nothing but the sample, so a run takes the time of the slower one, not of both. The DEM gets
-  // every core but the one rank 0's FEM uses, unless --threads says otherwise.
+  // every core but the one rank 0's FEM uses until the FEM is done, then all of them, unless --threads says otherwise.
   DemModelRun dem;
+  nlohmann::json sphere_model;  // what the sphere model is and why (case_sphere_model)
   BackgroundTask dem_task;
   const double predicted_window = pre_contact_window_end(c, -1);
   const double dem_window = predicted_window < 0 ? strains.back() : predicted_window;
+  std::atomic<bool> fem_done{false};
   if (root)
     dem_task.start([&] {
+      DemThreads threads;
 #ifdef _OPENMP
-      omp_set_num_threads(options.threads > 0 ? options.threads : std::max(1, omp_get_num_procs() - 1));
+      if (options.threads > 0) {
+        omp_set_num_threads(options.threads);
+      } else {
+        // Other ranks wait for rank 0 at its next collective call (MPI waits busily), so they keep their cores.
+        const int procs = omp_get_num_procs(), others = fem::MpiSession::size() - 1;
+        threads = {&fem_done, std::max(1, procs - 1 - others), std::max(1, procs - others)};
+      }
 #endif
-      dem = run_dem_model(c, resolved, c.spheres, sample, out + "/dem", dem_window);
+      dem = run_dem_model(c, resolved, case_sphere_model(c, sample, sphere_model), sample, out + "/dem", dem_window, threads);
     });
 
   // FEM at the same strains and points (every rank), then the reference's own error, refined until it is
@@ -162,33 +172,57 @@ int validate_case(const ValidateOptions& options) {
   const ReferenceSearch search = search_reference(c, resolved, sample, std::move(case_mesh_fem));
   if (search.checked) stage_s["reference_check"] = wall_seconds() - t_search;
   const FemModelRun& fem = search.fem();
+  fem_done = true;
   fem::on_root_then_share([&] { dem_task.wait(); });  // a DEM error reaches every rank
   stage_s["spheres"] = dem.spheres_s;
   stage_s["dem"] = dem.dem_s;
-  if (!root) return kExitOk;
-
-  // Compare at the control points.
-  const PointDisplacements dem_u = control_point_displacements(c, sample, dem.u);
-  const PointDisplacements fem_u = control_point_displacements(c, sample, fem.u);
-  const double window_end = pre_contact_window_end(c, dem.pore_closing_strain, fem.self_contact ? fem.self_contact->strain : -1);
-  Metrics metrics = compare(dem_u, fem_u, window_end);
-  metrics.contact_onset_strain = dem.pore_closing_strain;
-  write_displacements_csv(out + "/displacements.csv", dem_u, fem_u);
-  write_section_csv(out + "/section_uz.csv", c, sample, dem.u, fem.u);
-
+  // Compare at the control points (rank 0).
+  PointDisplacements dem_u, fem_u;
+  Metrics metrics, section_metrics;
+  double window_end = -1;
   const Tolerances& tol = c.tolerances;
   const bool has_tolerances = tol.pre_contact_rel_rms_uz >= 0 || tol.rel_rms_uz >= 0 || tol.max_abs_uz >= 0;
   const bool judged_any = has_tolerances && search.converged;
   bool pass = true;
   nlohmann::json judged = nlohmann::json::object();
-  auto judge = [&](const char* name, double value, double limit) {
-    if (limit < 0) return;
-    judged[name] = {{"value", value}, {"limit", limit}, {"pass", value <= limit}};
-    pass = pass && value <= limit;
-  };
-  judge("pre_contact_rel_rms_uz", metrics.pre_contact_rel_rms_uz, tol.pre_contact_rel_rms_uz);
-  judge("rel_rms_uz", metrics.rel_rms_uz, tol.rel_rms_uz);
-  judge("max_abs_uz", metrics.max_abs_uz, tol.max_abs_uz);
+  if (root) {
+    dem_u = control_point_displacements(c, sample, dem.u);
+    fem_u = control_point_displacements(c, sample, fem.u);
+    window_end = pre_contact_window_end(c, dem.pore_closing_strain, fem.self_contact ? fem.self_contact->strain : -1);
+    metrics = compare(dem_u, fem_u, window_end);
+    metrics.contact_onset_strain = dem.pore_closing_strain;
+    if (!sample.section_points.empty()) {
+      section_metrics = compare(section_point_displacements(c, sample, dem.u), section_point_displacements(c, sample, fem.u), window_end);
+      section_metrics.contact_onset_strain = dem.pore_closing_strain;
+    }
+    write_displacements_csv(out + "/displacements.csv", dem_u, fem_u);
+    write_section_csv(out + "/section_uz.csv", c, sample, dem.u, fem.u);
+    auto judge = [&](const char* name, double value, double limit) {
+      if (limit < 0) return;
+      judged[name] = {{"value", value}, {"limit", limit}, {"pass", value <= limit}};
+      pass = pass && value <= limit;
+    };
+    judge("pre_contact_rel_rms_uz", metrics.pre_contact_rel_rms_uz, tol.pre_contact_rel_rms_uz);
+    judge("rel_rms_uz", metrics.rel_rms_uz, tol.rel_rms_uz);
+    judge("max_abs_uz", metrics.max_abs_uz, tol.max_abs_uz);
+  }
+  // Where the DEM is outside tolerance (or --split asks), the FEM on the union of its spheres says how much of
+  // the discrepancy is the sphere model's geometry and how much the bond network's mechanics (issue 13 item 3).
+  // Bonds on the solid's necks take their sections and the plates' faces from the voxel solid itself, so until
+  // pores close the DEM's geometry is that solid and there is nothing to split off.
+  nlohmann::json split = nullptr;
+  const bool neck_bonds = root && dem.summary["parameters"].value("bond_rule", "") == "solid_neck";
+  if (fem::broadcast_flag((options.split || (judged_any && !pass)) && !neck_bonds)) {
+    const double t_split = wall_seconds();
+    split = sphere_union_split(c, resolved, sample, dem, dem_u, fem_u, window_end);
+    stage_s["split"] = wall_seconds() - t_split;
+  } else if (neck_bonds && (options.split || (judged_any && !pass))) {
+    split = {{"applies", false},
+             {"reason", "bond_rule = solid_neck: the bonds' sections and the plates' faces are the voxel solid's own, so the "
+                        "DEM's geometry is the voxel solid and the whole discrepancy is the bond network's (its cells: "
+                        "spheres.r_max, spheres.auto_spheres_per_solid_voxel)"}};
+  }
+  if (!root) return kExitOk;
 
   // The reference must be converged to a tenth of the tolerance it judges (issue 5 §2, issue 13 item 2).
   const nlohmann::json reference_error = to_json(search, c);
@@ -205,8 +239,10 @@ int validate_case(const ValidateOptions& options) {
                        : pass              ? "pass"
                                            : "outside tolerance";
   summary["pre_contact_window_end"] = window_end;
+  summary["solid_fraction"] = double(sample.solid.count_solid()) / double(sample.solid.size());
   summary["quick"] = options.quick;
   summary["dem"] = {{"spheres", dem.spheres},
+                    {"sphere_model", sphere_model},
                     {"bonds", dem.summary["bonds"]},
                     {"steps", dem.summary["steps"]},
                     {"wall_s", dem.summary["wall_s"]},
@@ -214,7 +250,10 @@ int validate_case(const ValidateOptions& options) {
                     {"first_contact_strain", dem.summary["first_contact_strain"]},
                     {"pore_closing_contact_strain", dem.summary["pore_closing_contact_strain"]},
                     {"pore_closing_contact", dem.summary["pore_closing_contact"]},
-                    {"quasi_static_index", dem.summary["quasi_static_index"]}};
+                    {"quasi_static_index", dem.summary["quasi_static_index"]},
+                    {"records", dem.summary["records"]},
+                    {"records_not_in_equilibrium", dem.summary["records_not_in_equilibrium"]},
+                    {"bond_network", dem.sphere_stats.value("bond_network", nlohmann::json(nullptr))}};
   summary["fem"] = {{"cells", fem.result.cells},
                     {"dofs", fem.result.dofs},
                     {"degree", fem.result.degree},
@@ -226,6 +265,11 @@ int validate_case(const ValidateOptions& options) {
                     {"self_contact", self_contact_json(fem)}};
   summary["modulus"] = modulus_calibration(dem, dem.summary["parameters"], fem.result.effective_modulus);
   summary["metrics"] = to_json(metrics);
+  // The same figures over the section plane's solid voxels: a field where the control points are a sample of
+  // four, so a point in a thin feature does not decide what the user reads about the whole model.
+  summary["section_metrics"] = sample.section_points.empty() ? nlohmann::json(nullptr) : to_json(section_metrics);
+  if (!sample.section_points.empty()) summary["section_metrics"]["points"] = sample.section_points.size();
+  summary["split"] = split;
   summary["predicted_contact_strain"] = c.geometry.predicted_contact_strain;
   summary["points"] = points_json(dem_u, fem_u);
   summary["points_moved_from_pore"] = moved;
@@ -238,10 +282,7 @@ int validate_case(const ValidateOptions& options) {
   summary["stages_note"] = "spheres + dem run on their own thread while mesh, fem and reference_check run";
   summary["wall_s"] = wall_seconds() - t_start;
   write_json(out + "/summary.json", summary);
-  nlohmann::json run = run_info();
-  run["case_file"] = options.case_path;
-  run["resolved_case"] = resolved;
-  run["overrides"] = options.overrides;
+  nlohmann::json run = validate_run_info(options, resolved);
   run["dem"] = dem.summary;
   run["fem"] = fem_json;
   run["spheres"] = dem.sphere_stats;
@@ -261,6 +302,9 @@ int validate_case(const ValidateOptions& options) {
   std::cout << fmt::format("rel. RMS u_z {:.4f} (pre-contact {:.4f} over {} strains), max |diff| {:.4f} voxels, DEM pore-closing contact {}\n",
                            metrics.rel_rms_uz, metrics.pre_contact_rel_rms_uz, metrics.pre_contact_strains, metrics.max_abs_uz,
                            metrics.contact_onset_strain < 0 ? std::string("none") : fmt::format("{:.4f}", metrics.contact_onset_strain));
+  if (!sample.section_points.empty())
+    std::cout << fmt::format("section plane ({} solid voxels): rel. RMS u_z {:.4f} (pre-contact {:.4f})\n", sample.section_points.size(),
+                             section_metrics.rel_rms_uz, section_metrics.pre_contact_rel_rms_uz);
   std::cout << fmt::format("FEM self-contact (solid penetrates itself) at strain {}\n",
                            fem.self_contact ? fmt::format("{:.4f}", fem.self_contact->strain) : std::string("none up to the last strain"));
   if (!reference_error.is_null())
@@ -273,6 +317,16 @@ int validate_case(const ValidateOptions& options) {
                                                reference_error["limit"].get<double>())
                                  : std::string(),
                              search.stopped_by.empty() ? std::string() : "; refinement stopped: " + search.stopped_by);
+  if (split.is_object() && split.contains("reason"))
+    std::cout << "split: " << split["reason"].get<std::string>() << "\n";
+  else if (split.is_object())
+    std::cout << (split.contains("error") ? fmt::format("split: no FEM on the union of the spheres ({})\n", split["error"].get<std::string>())
+                                          : fmt::format("split (FEM on the union of the spheres, IoU {:.3f} with the solid): geometry {:.4f} "
+                                                        "(pre-contact {:.4f}), bond network {:.4f} (pre-contact {:.4f})\n",
+                                                        split["union_iou"].get<double>(), split["geometry_rel_rms_uz"].get<double>(),
+                                                        split["geometry_pre_contact_rel_rms_uz"].get<double>(),
+                                                        split["network_rel_rms_uz"].get<double>(),
+                                                        split["network_pre_contact_rel_rms_uz"].get<double>()));
   if (summary["modulus"].contains("stiffness_scale"))
     std::cout << fmt::format("E_eff: FEM {:.4g} Pa, DEM {:.4g} Pa -> DEM moduli x {:.4g} to match\n", fem.result.effective_modulus,
                              dem.effective_modulus, summary["modulus"]["stiffness_scale"].get<double>());

@@ -13,6 +13,7 @@ struct ValidateOptions {
   bool quick = false;
   std::vector<std::string> overrides;  // --set key=value, applied to the case document
   int threads = 0;                     // OpenMP threads for the DEM and the sphere model; 0 = default
+  bool split = false;                  // the sphere-union FEM split even when the case passes (it always runs when not)
 };
 
 /// Runs one case; returns kExitOk when every tolerance of the case holds, kExitOutsideTolerance
@@ -26,5 +27,12 @@ int validate_case(const ValidateOptions& options);
 /// model meeting the tolerance marked). Returns kExitOk, or kExitNotJudged when the reference's own error
 /// (the two finest meshes) is above a tenth of the tolerance.
 int validate_sweep(const ValidateOptions& options);
+
+/// `validate CASE --crops` (issue 13 item 5): the case's [crops] (count cubes of edge size at seeded random
+/// origins in its image), each validated as a case of its own in OUT/crop_NN; writes crops.csv and crops.json
+/// (median, 90th percentile and worst of the discrepancy, each crop's diagnosis). A crop that is not a sample
+/// (no solid joins its plates) is reported and skipped. Returns kExitRunFailed if a crop failed to run, else the
+/// largest status of the crops that ran (0, 1 or 4).
+int validate_crops(const ValidateOptions& options);
 
 }  // namespace demfem::validation

@@ -16,6 +16,7 @@
 #include "demfem/dem/parameters.hpp"
 #include "demfem/fem/case_table.hpp"
 #include "demfem/fem/mpi.hpp"
+#include "demfem/meshing/fidelity.hpp"
 #include "demfem/meshing/solid_network.hpp"
 #include "demfem/meshing/sphere_report.hpp"
 #include "demfem/validation/resolved_case.hpp"
@@ -64,6 +65,14 @@ Case resolve_case(const ValidateOptions& options, std::string& resolved_path) {
   return load_case(resolved_path);
 }
 
+nlohmann::json validate_run_info(const ValidateOptions& options, const std::string& resolved_path) {
+  nlohmann::json run = run_info();
+  run["case_file"] = options.case_path;
+  run["resolved_case"] = resolved_path;
+  run["overrides"] = options.overrides;
+  return run;
+}
+
 Sample prepare_sample(const Case& c) {
   Sample sample;
   meshing::CleanedSolid cleaned = meshing::clean_solid(case_image(c));
@@ -78,14 +87,49 @@ Sample prepare_sample(const Case& c) {
   return sample;
 }
 
+meshing::SphereModelParams case_sphere_model(const Case& c, const Sample& sample, nlohmann::json& report) {
+  const auto radius = [](const std::optional<double>& r) { return r ? nlohmann::json(*r) : nlohmann::json(nullptr); };
+  if (!c.spheres_auto.enabled) {
+    report = {{"auto", false}, {"eps", c.spheres.eps}, {"r_max", radius(c.spheres.r_max)}, {"r_min", radius(c.spheres.r_min)},
+              {"reason", "given in the case's [spheres]"}};
+    return c.spheres;
+  }
+  const meshing::AutoSphereChoice choice =
+      meshing::choose_sphere_model(sample.solid, c.spheres_auto.spheres_per_solid_voxel, c.spheres.outside);
+  nlohmann::json candidates = nlohmann::json::array();
+  for (const auto& [r_max, count] : choice.candidates)
+    candidates.push_back({{"r_max", r_max > 0 ? nlohmann::json(r_max) : nlohmann::json(nullptr)}, {"spheres", count}});
+  report = {{"auto", true},
+            {"eps", choice.params.eps},
+            {"r_max", radius(choice.params.r_max)},
+            {"r_min", radius(choice.params.r_min)},
+            {"spheres", choice.spheres},
+            {"budget", choice.budget},
+            {"spheres_per_solid_voxel", c.spheres_auto.spheres_per_solid_voxel},
+            {"candidates", candidates},
+            {"reason", choice.within_budget
+                           ? fmt::format("the finest R_max whose model stays within the budget of {} spheres (one per {:.3g} solid "
+                                         "voxels): the DEM's error falls with the cells' size; eps 1 keeps every centre outside "
+                                         "the other spheres, R_min 1 drops single-voxel spheres",
+                                         choice.budget, 1.0 / c.spheres_auto.spheres_per_solid_voxel)
+                           : fmt::format("even the coarsest model ({} spheres) exceeds the budget of {}: raise "
+                                         "spheres.auto_spheres_per_solid_voxel or expect a slow DEM",
+                                         choice.spheres, choice.budget)}};
+  std::cout << fmt::format("spheres.auto: eps {}, R_max {}, R_min {} ({} spheres, budget {})\n", choice.params.eps,
+                           choice.params.r_max ? fmt::format("{}", *choice.params.r_max) : "none", *choice.params.r_min,
+                           choice.spheres, choice.budget);
+  return choice.params;
+}
+
 DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const meshing::SphereModelParams& params,
-                          const Sample& sample, const std::string& out_dir, double modulus_window_end) {
+                          const Sample& sample, const std::string& out_dir, double modulus_window_end, const DemThreads& threads) {
   DemModelRun outcome;
   outcome.sphere_params = params;
   double t = wall_seconds();
   const meshing::SphereRun spheres = meshing::run_sphere_model(sample.solid, params, kFidelity);
   outcome.spheres_s = wall_seconds() - t;
   outcome.spheres = spheres.spheres.size();
+  outcome.model = spheres.spheres;
   outcome.volume_loss = spheres.volume_loss.value;
   outcome.sphere_stats = meshing::sphere_stats_json(sample.solid, params, kFidelity, spheres);
   std::cout << fmt::format("spheres: {} from {} solid voxels (eps {}, volume loss {:.4f})\n", spheres.spheres.size(),
@@ -131,6 +175,14 @@ DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const
   request.out_dir = out_dir;
   request.progress = true;
   dem::CompressionRun run(request);
+#ifdef _OPENMP
+  if (threads.fem_done) {
+    omp_set_num_threads(threads.while_fem);
+    while (!threads.fem_done->load() && !run.run(256)) {
+    }
+    omp_set_num_threads(threads.after_fem);
+  }
+#endif
   run.run();
   if (!out_dir.empty()) run.write_outputs();
   outcome.dem_s = wall_seconds() - t;
@@ -148,6 +200,50 @@ DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const
   const nlohmann::json& modulus = outcome.summary["modulus"]["value"];
   if (modulus.is_number()) outcome.effective_modulus = modulus.get<double>();
   return outcome;
+}
+
+nlohmann::json sphere_union_split(const Case& c, const std::string& resolved_case, const Sample& sample, const DemModelRun& dem,
+                                  const PointDisplacements& dem_u, const PointDisplacements& fem_u, double window_end) {
+  const bool root = fem::MpiSession::rank() == 0;
+  const double t = wall_seconds();
+  Sample union_sample;
+  double overlap = 0;
+  try {
+    fem::on_root_then_share([&] {
+      meshing::CleanedSolid cleaned = meshing::clean_solid(meshing::voxelize_spheres(dem.model, sample.solid.dims));
+      union_sample.solid = std::move(cleaned.image);
+      union_sample.cleaning = cleaned.report;
+      union_sample.control_points = sample.control_points;
+      std::size_t both = 0, either = 0;
+      for (std::size_t v = 0; v < sample.solid.size(); ++v) {
+        both += sample.solid.data[v] && union_sample.solid.data[v];
+        either += sample.solid.data[v] || union_sample.solid.data[v];
+      }
+      overlap = either ? double(both) / double(either) : 0.0;
+    });
+    const FemModelRun fem = solve_fem_model(c, resolved_case, mesh_sample(union_sample, scaled_mesh_options(resolved_case, 1.0)), 0,
+                                            union_sample.evaluation_points(), "");
+    if (!root) return nullptr;
+    const PointDisplacements union_u = control_point_displacements(c, union_sample, fem.u);
+    const Metrics geometry = compare(union_u, fem_u, window_end);
+    const Metrics network = compare(dem_u, union_u, window_end);
+    std::size_t outside = 0;
+    for (std::size_t p = 0; p < union_u.ids.size(); ++p) outside += !fem.result.points[p].inside;
+    return {{"geometry_rel_rms_uz", geometry.rel_rms_uz},
+            {"geometry_pre_contact_rel_rms_uz", geometry.pre_contact_rel_rms_uz},
+            {"network_rel_rms_uz", network.rel_rms_uz},
+            {"network_pre_contact_rel_rms_uz", network.pre_contact_rel_rms_uz},
+            {"union_solid_voxels", union_sample.solid.count_solid()},
+            {"union_iou", overlap},
+            {"control_points_outside_union", outside},
+            {"fem_dofs", fem.result.dofs},
+            {"wall_s", wall_seconds() - t},
+            {"note", "geometry: the FEM on the union of the spheres against the FEM on the voxel solid; network: the DEM against "
+                     "the FEM on the union of its spheres (the same geometry), so what the bonds get wrong"}};
+  } catch (const std::runtime_error& e) {  // InputError or RunError, on every rank alike
+    if (!root) return nullptr;
+    return {{"error", e.what()}};
+  }
 }
 
 meshing::ImageMeshOptions scaled_mesh_options(const std::string& resolved_case, double scale) {
@@ -234,6 +330,18 @@ PointDisplacements control_point_displacements(const Case& c, const Sample& samp
     d.xyz.push_back(p.point.xyz);
   }
   d.u.assign(u.begin(), u.begin() + std::ptrdiff_t(sample.control_points.size()));
+  return d;
+}
+
+PointDisplacements section_point_displacements(const Case& c, const Sample& sample, const PointSeries& u) {
+  PointDisplacements d;
+  d.strains = c.loading.strains;
+  const std::size_t first = sample.control_points.size();
+  for (std::size_t q = 0; q < sample.section_points.size(); ++q) {
+    d.ids.push_back(fmt::format("S{}", q));
+    d.xyz.push_back(sample.section_points[q]);
+  }
+  d.u.assign(u.begin() + std::ptrdiff_t(first), u.begin() + std::ptrdiff_t(first + sample.section_points.size()));
   return d;
 }
 

@@ -4,6 +4,7 @@
 // two models at the control points. Only rank 0 holds the sample and runs the DEM; the FEM stage is
 // collective over MPI.
 #include <array>
+#include <atomic>
 #include <limits>
 #include <optional>
 #include <string>
@@ -39,6 +40,9 @@ struct Sample {
 /// applied) into the output folder on rank 0 and loads it on every rank. Collective.
 Case resolve_case(const ValidateOptions& options, std::string& resolved_path);
 
+/// What a validate run used: run_info() with the case file, the resolved case and the --set overrides.
+nlohmann::json validate_run_info(const ValidateOptions& options, const std::string& resolved_path);
+
 /// Cleans the case's solid (the rule both models share) and resolves the points; prints a note for every
 /// control point moved out of the pore. Rank 0.
 Sample prepare_sample(const Case& c);
@@ -48,6 +52,7 @@ struct DemModelRun {
   std::size_t spheres = 0;
   double volume_loss = 0;
   nlohmann::json sphere_stats;  // the `spheres` command's statistics of this model
+  std::vector<Sphere> model;  // the spheres, in voxel coordinates
   PointSeries u;
   /// Strain of the first pore-closing contact: one whose path through the initial bond graph is more than
   /// pore_closing_ratio times the spheres' distance (a pore closing, not two neighbours of one grain).
@@ -59,10 +64,21 @@ struct DemModelRun {
   double wall_s() const { return spheres_s + dem_s; }
 };
 
+/// The case's sphere model: its [spheres] as given, or the one spheres.auto chooses for the sample's solid
+/// (meshing::choose_sphere_model), with what was chosen and why for the summary. Rank 0.
+meshing::SphereModelParams case_sphere_model(const Case& c, const Sample& sample, nlohmann::json& report);
+
+/// While the FEM solves beside the DEM, the DEM leaves it a core; once `fem_done` is set the DEM takes every
+/// core (the results do not depend on the thread count). Null: the DEM keeps the threads it started with.
+struct DemThreads {
+  const std::atomic<bool>* fem_done = nullptr;
+  int while_fem = 1, after_fem = 1;
+};
+
 /// The sphere model of `params` on the sample and the DEM compression through every case strain, loaded
 /// between the planes z = 0 and z = nz. out_dir empty: no DEM files. Rank 0.
 DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const meshing::SphereModelParams& params,
-                          const Sample& sample, const std::string& out_dir, double modulus_window_end);
+                          const Sample& sample, const std::string& out_dir, double modulus_window_end, const DemThreads& threads = {});
 
 struct FemModelRun {
   meshing::ImageMeshOptions mesh_options;
@@ -96,8 +112,20 @@ SampleMesh mesh_sample(const Sample& sample, const meshing::ImageMeshOptions& op
 FemModelRun solve_fem_model(const Case& c, const std::string& resolved_case, const SampleMesh& sample_mesh, int degree,
                             std::vector<std::array<double, 3>> points, const std::string& vtu_dir, bool find_self_contact = false);
 
+/// The FEM solved on the union of the DEM's spheres (voxelised at voxel centres, cleaned and meshed like the
+/// sample's solid), at the control points: issue 13 item 3's split of a DEM - FEM discrepancy into the sphere
+/// model's geometry (voxel FEM against sphere FEM) and the bond network's mechanics (sphere FEM against DEM).
+/// Returns the split for the summary on rank 0 ({"error": ...} when the union cannot be meshed or solved, which
+/// does not fail the run). Collective.
+nlohmann::json sphere_union_split(const Case& c, const std::string& resolved_case, const Sample& sample, const DemModelRun& dem,
+                                  const PointDisplacements& dem_u, const PointDisplacements& fem_u, double window_end);
+
 /// The control-point part (the first sample.control_points.size() series) as a comparable model.
 PointDisplacements control_point_displacements(const Case& c, const Sample& sample, const PointSeries& u);
+
+/// The section-plane part (the series after the control points), named S0, S1, ...: the field both models give
+/// on thousands of solid voxel centres, where the control points sample four.
+PointDisplacements section_point_displacements(const Case& c, const Sample& sample, const PointSeries& u);
 
 /// End of the pre-contact window: the smaller of the geometry's predicted contact strains (the lattices)
 /// and the FEM's self-contact strain; the DEM's pore-closing strain when neither exists (negative

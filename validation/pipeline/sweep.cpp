@@ -168,10 +168,7 @@ int validate_sweep(const ValidateOptions& options) {
   summary["runs"] = nlohmann::json::array();
   for (const SweepRow& r : rows) summary["runs"].push_back(row_json(r));
   summary["wall_s"] = wall_seconds() - t_start;
-  nlohmann::json run = run_info();
-  run["case_file"] = options.case_path;
-  run["resolved_case"] = resolved;
-  run["overrides"] = options.overrides;
+  nlohmann::json run = validate_run_info(options, resolved);
   summary["run"] = run;
   write_json(out + "/sweep.json", summary);
 

@@ -134,8 +134,23 @@ GeometrySpec read_geometry(const toml::table& table, const fs::path& case_dir) {
 }
 
 /// A [spheres] table, or a sweep entry that changes some keys of `s` (the case's model).
-meshing::SphereModelParams read_spheres(const toml::table& table, const std::string& where, meshing::SphereModelParams s = {}) {
+meshing::SphereModelParams read_spheres(const toml::table& table, const std::string& where, meshing::SphereModelParams s = {},
+                                        SphereAuto* automatic = nullptr) {
   TableReader r(table, where);
+  if (automatic) {  // the case's own [spheres]: auto unless a model is given
+    const bool given = r.find("eps") || r.find("r_max") || r.find("r_min");
+    if (r.find("auto")) {
+      const toml::node* node = r.find("auto");
+      if (!node->is_boolean()) throw InputError(r.name("auto") + " must be true or false");
+      const bool v = node->as_boolean()->get();
+      if (v && given) throw InputError(r.name("auto") + " = true picks eps, r_max and r_min itself: remove them, or set auto = false");
+      automatic->enabled = v;
+    } else {
+      automatic->enabled = !given;
+    }
+    automatic->spheres_per_solid_voxel =
+        require_positive(r.name("auto_spheres_per_solid_voxel"), r.number("auto_spheres_per_solid_voxel", automatic->spheres_per_solid_voxel));
+  }
   s.eps = r.number("eps", s.eps);
   if (r.find("r_max")) s.r_max = r.number("r_max", 0);
   if (r.find("r_min")) s.r_min = r.number("r_min", 0);
@@ -167,6 +182,25 @@ ReferenceCheck read_reference_check(const toml::table* table) {
     throw InputError("reference_check.mesh_scale must be positive and not 1 (or 0: no check)");
   require_positive("reference_check.order", check.order);
   return check;
+}
+
+/// A whole number of at least `least` at key `key` of r, or `fallback`.
+std::int64_t whole_number(TableReader& r, const std::string& key, std::int64_t fallback, std::int64_t least) {
+  const double v = r.number(key, double(fallback));
+  if (v != std::floor(v) || v < double(least) || v > 9e15)
+    throw InputError(fmt::format("{} must be a whole number of at least {}", r.name(key), least));
+  return std::int64_t(v);
+}
+
+CropsSpec read_crops(const toml::table* table) {
+  CropsSpec crops;
+  if (!table) return crops;
+  TableReader r(*table, "crops");
+  crops.count = int(std::min<std::int64_t>(whole_number(r, "count", crops.count, 1), 100000));
+  crops.size = int(std::min<std::int64_t>(whole_number(r, "size", crops.size, 8), 100000));
+  crops.seed = std::uint64_t(whole_number(r, "seed", std::int64_t(crops.seed), 0));
+  r.reject_unknown();
+  return crops;
 }
 
 /// [sweep]; without the table: the case's sphere model at eps 0.5, its own eps and 1.5, meshes 2, 1.5 and
@@ -232,9 +266,10 @@ Tolerances read_tolerances(const toml::table* table) {
   Tolerances t;
   if (!table) return t;
   TableReader r(*table, "tolerances");
-  t.pre_contact_rel_rms_uz = r.number("pre_contact_rel_rms_uz", -1);
-  t.rel_rms_uz = r.number("rel_rms_uz", -1);
-  t.max_abs_uz = r.number("max_abs_uz", -1);
+  // Absent: reported, not judged (-1). Given: a limit, so not negative.
+  for (auto [key, limit] : {std::pair{"pre_contact_rel_rms_uz", &t.pre_contact_rel_rms_uz}, std::pair{"rel_rms_uz", &t.rel_rms_uz},
+                            std::pair{"max_abs_uz", &t.max_abs_uz}})
+    if (r.find(key)) *limit = require_non_negative(r.name(key), r.number(key, 0));
   r.reject_unknown();
   return t;
 }
@@ -276,7 +311,14 @@ Case load_case(const std::string& path) {
     const toml::table* geometry = r.table("geometry");
     if (!geometry) throw InputError("the [geometry] table is missing");
     c.geometry = read_geometry(*geometry, fs::path(path).parent_path());
-    if (const toml::table* spheres = r.table("spheres")) c.spheres = read_spheres(*spheres, "spheres");
+    if (const toml::table* spheres = r.table("spheres")) {
+      c.spheres = read_spheres(*spheres, "spheres", {}, &c.spheres_auto);
+    } else {
+      c.spheres_auto.enabled = true;
+    }
+    // The validation lattices come with the sphere models their sweeps chose; auto is for images of rock.
+    if (c.geometry.source == GeometrySpec::Source::kGenerator && !(r.table("spheres") && r.table("spheres")->contains("auto")))
+      c.spheres_auto.enabled = false;
     const meshing::Dims dims = case_dims(c.geometry);
     if (const toml::table* points = r.table("points")) {
       TableReader p(*points, "points");
@@ -296,6 +338,7 @@ Case load_case(const std::string& path) {
     c.section = read_section(r.table("section"));
     c.reference_check = read_reference_check(r.table("reference_check"));
     c.sweep = read_sweep(r.table("sweep"), c.spheres);
+    c.crops = read_crops(r.table("crops"));
     if (c.section.position >= 0 && dims[c.section.axis] > 0 && c.section.position > double(dims[c.section.axis]))
       throw InputError("section.position lies outside the image box");
     // Tables that belong to other modules: they read and check their own keys.

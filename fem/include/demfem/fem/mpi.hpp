@@ -31,6 +31,9 @@ void broadcast_mesh(meshing::TetMesh& mesh);
 /// Sends rank 0's points to every rank (collective).
 void broadcast_points(std::vector<std::array<double, 3>>& points);
 
+/// Rank 0's value of `flag` on every rank (collective).
+bool broadcast_flag(bool flag);
+
 /// Rank 0 does `work`; its error (if any) is re-thrown with the same kind (InputError, RunError)
 /// on every rank, so no rank is left waiting in a collective call. Collective; also a barrier.
 void on_root_then_share(const std::function<void()>& work);

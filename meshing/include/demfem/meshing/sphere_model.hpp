@@ -63,4 +63,27 @@ std::vector<std::size_t> radius_histogram(const std::vector<VoxelSphere>& sphere
 /// Centres in voxel coordinates (voxel centre i + 0.5) and radii, in selection order.
 std::vector<Sphere> to_spheres(const VoxelImage& image, const std::vector<VoxelSphere>& kept);
 
+/// The sphere model of `spheres.auto` (issue 13 item 4): the finest model a sphere budget allows, for a rock it
+/// has never seen, without a sweep. With bonds on the solid's necks the spheres no longer set the stiffness; they
+/// are the rigid cells of the network, and its error falls with their size (measured on the Pang crop: R_max 6.5,
+/// 3.5, 2.5 gave rel. RMS u_z 0.11, 0.10, 0.086). So:
+///  - eps = 1: every kept centre lies outside every other kept sphere (DESIGN.md §3.6 invariant with eps = 1), so
+///    each sphere owns the solid around its own centre and the partition is well posed (eps 0.6 doubled the error);
+///  - R_min = 1: no 0.5-radius spheres, single voxels on the surface whose solid goes to their neighbours;
+///  - R_max: the smallest of 1.5, 2.5, ... 14.5 (or none) whose model has at most `spheres_per_solid_voxel` times
+///    the solid voxel count spheres (the DEM's cost grows with their number at a fixed time step). With eps 1 the
+///    count stops falling at a few R_max (the small spheres of the surface stay), so a tight budget can be missed:
+///    the coarsest model is then the choice and within_budget says so.
+/// The default budget: one sphere per 60 solid voxels. On the 100^3 rocks it gives R_max 4.5 to none (10-16
+/// thousand spheres) and a DEM of 1-2 minutes on 2 cores beside the FEM; 1/40 gave R_max 3.5 (17-22 thousand
+/// spheres, DEM up to 143 s) for pre-contact rel. RMS u_z 0.035-0.056 on the three shipped rocks.
+constexpr double kAutoSpheresPerSolidVoxel = 1.0 / 60;
+struct AutoSphereChoice {
+  SphereModelParams params;
+  std::size_t spheres = 0, budget = 0;
+  std::vector<std::pair<double, std::size_t>> candidates;  ///< R_max tried (0: none) and its sphere count
+  bool within_budget = true;                                ///< false: even the coarsest model exceeds the budget
+};
+AutoSphereChoice choose_sphere_model(const VoxelImage& solid, double spheres_per_solid_voxel, OutsideIs outside);
+
 }  // namespace demfem::meshing

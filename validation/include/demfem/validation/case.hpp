@@ -3,6 +3,7 @@
 // the sphere-model parameters. Tables owned by other modules ([dem], [fem], [mesh], [loading],
 // [tolerances]) are only checked for being tables here; each module validates its own keys.
 #include <array>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -73,17 +74,35 @@ struct SweepSpec {
   std::vector<int> degrees{1, 2};
 };
 
+/// [spheres] auto: the sphere model chosen for the image (meshing::choose_sphere_model) instead of given. The
+/// default for file-based cases whose [spheres] names none of eps, r_max, r_min.
+struct SphereAuto {
+  bool enabled = false;
+  double spheres_per_solid_voxel = meshing::kAutoSpheresPerSolidVoxel;  // the sphere budget
+};
+
+/// [crops] of `validate CASE --crops` (issue 13 item 5): `count` cubes of edge `size` voxels at seeded random
+/// origins inside the case's image (or its geometry.crop), each validated as a case of its own; the control
+/// points keep their fractional positions in the box.
+struct CropsSpec {
+  int count = 8;
+  int size = 100;
+  std::uint64_t seed = 1;
+};
+
 struct Case {
   std::string name;
   std::string file;                    // the case file it came from
   GeometrySpec geometry;
   std::vector<ControlPoint> points;    // in file order
   meshing::SphereModelParams spheres;
+  SphereAuto spheres_auto;
   LoadingSpec loading;
   Tolerances tolerances;
   SectionSpec section;
   ReferenceCheck reference_check;
   SweepSpec sweep;
+  CropsSpec crops;
 };
 
 /// Loads and checks a case file: unknown keys, wrong types, a missing image, a NaN or negative
