@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "demfem/common/cli_checks.hpp"
 #include "demfem/common/cli_exit.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
@@ -56,13 +57,14 @@ int main(int argc, char** argv) {
     app.add_flag("--split", options.split,
                  "also solve the FEM on the union of the DEM's spheres when the case passes (it always runs when it does not)");
     app.add_option("--set", options.overrides, "override a case value, e.g. --set spheres.eps=0.5 --set fem.degree=1");
-    app.add_option("--threads", options.threads, "OpenMP threads (DEM, sphere model)");
+    app.add_option("--threads", options.threads, "OpenMP threads (DEM, sphere model; at most the processors)")->check(demfem::kPositiveCount);
     app.add_option("--cases-dir", cases_dir, "folder with the case files")->capture_default_str();
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
       return demfem::exit_on_parse_error(app, e, "validate");
     }
+    options.threads = demfem::cap_threads(options.threads);
     const std::vector<std::string> names = validation::list_cases(cases_dir);
     if (which == "list") {
       for (const std::string& name : names)

@@ -5,6 +5,7 @@ add_library(demfem_common
   src/vtk_writer.cpp
   src/sphere_csv.cpp
   src/bond_network.cpp
+  src/case_tables.cpp
 )
 target_include_directories(demfem_common PUBLIC include)
 # OpenMP only so that run_info reports the thread count the run had (omp_get_max_threads).

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include <fmt/format.h>
+#include <unistd.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -59,6 +60,32 @@ void ensure_directory(const std::string& path) {
   std::error_code ec;
   std::filesystem::create_directories(path, ec);
   if (ec) throw InputError(fmt::format("cannot create directory {}: {}", path, ec.message()));
+}
+
+void check_output_file(const std::string& option, const std::string& path) {
+  if (path.empty()) return;
+  namespace fs = std::filesystem;
+  const fs::path file(path);
+  const fs::path dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (fs::is_directory(file, ec)) throw InputError(fmt::format("{} {}: is a directory", option, path));
+  if (!fs::is_directory(dir, ec)) throw InputError(fmt::format("{} {}: directory {} does not exist", option, path, dir.string()));
+  if (access(dir.c_str(), W_OK) != 0) throw InputError(fmt::format("{} {}: directory {} is not writable", option, path, dir.string()));
+}
+
+int cap_threads(int requested) {
+#ifdef _OPENMP
+  const int procs = omp_get_num_procs();
+#else
+  const int procs = 1;
+#endif
+  if (requested <= procs) return requested;
+  fmt::print("note: --threads {} capped at this machine's {} processors\n", requested, procs);
+  return procs;
+}
+
+double physical_memory_bytes() {
+  return static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGE_SIZE));
 }
 
 double wall_seconds() {

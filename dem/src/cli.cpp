@@ -12,7 +12,9 @@
 #endif
 
 #include "demfem/common/bond_network.hpp"
+#include "demfem/common/cli_checks.hpp"
 #include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/dem/compression.hpp"
 #include "demfem/dem/parameters.hpp"
@@ -32,7 +34,7 @@ struct DemOptions {
 
 int run_dem(const DemOptions& o) {
 #ifdef _OPENMP
-  if (o.threads > 0) omp_set_num_threads(o.threads);
+  if (o.threads > 0) omp_set_num_threads(cap_threads(o.threads));
 #endif
   CompressionRequest request;
   request.spheres = read_spheres_csv(o.spheres);
@@ -61,10 +63,10 @@ int run_dem(const DemOptions& o) {
   const auto summary = run.summary();
   fmt::print(
       "dem: {} spheres, {} bonds, {} steps (dt {:.4g}), strain {:.4g}, stress {:.6g}, modulus {}, "
-      "quasi-static index {:.3g}; wrote {}\n",
+      "quasi-static index {}; wrote {}\n",
       summary["spheres"].get<std::size_t>(), summary["bonds"].get<std::size_t>(), summary["steps"].get<long long>(),
       run.system().time_step(), run.strain(), run.rows().back().stress_zz, summary["modulus"]["value"].dump(),
-      summary["quasi_static_index"]["max_in_modulus_window"].get<double>(), o.out);
+      summary["quasi_static_index"]["max_in_modulus_window"].dump(), o.out);
   return kExitOk;
 }
 
@@ -92,7 +94,8 @@ void add_commands(CLI::App& app, int& exit_code) {
   dem->add_option("--out", options->out, "output directory")->required();
   dem->add_option("--checkpoint-every", options->checkpoint_every, "write OUT/checkpoint.bin every N steps");
   dem->add_option("--restart", options->restart, "continue from a checkpoint written by the same command");
-  dem->add_option("--threads", options->threads, "OpenMP threads (default: OMP_NUM_THREADS)");
+  dem->add_option("--threads", options->threads, "OpenMP threads (default: OMP_NUM_THREADS; at most the processors)")
+      ->check(kPositiveCount);
   dem->add_flag("--quiet", options->quiet, "no progress on the terminal");
   dem->callback([options, &exit_code] { exit_code = run_dem(*options); });
 }

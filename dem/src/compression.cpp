@@ -72,6 +72,43 @@ Extent sphere_extent(const std::vector<Sphere>& spheres) {
   return e;
 }
 
+/// The spheres on a path of bonds or neighbour pairs from the bottom plate to the top one: union-find over the
+/// pairs, then the clusters holding a sphere that touches each plate (`touches(k)`: bit 0 bottom, bit 1 top).
+template <class Touches>
+std::vector<std::uint8_t> on_load_path(std::size_t spheres, const std::vector<Bond>& bonds,
+                                       const std::vector<Contact>& neighbours, Touches touches) {
+  std::vector<std::int32_t> parent(spheres);
+  for (std::size_t k = 0; k < spheres; ++k) parent[k] = static_cast<std::int32_t>(k);
+  const auto root = [&](std::int32_t k) {
+    while (parent[static_cast<std::size_t>(k)] != k)
+      k = parent[static_cast<std::size_t>(k)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(k)])];
+    return k;
+  };
+  for (const Bond& b : bonds) parent[static_cast<std::size_t>(root(b.pair.i))] = root(b.pair.j);
+  for (const Contact& c : neighbours) parent[static_cast<std::size_t>(root(c.pair.i))] = root(c.pair.j);
+  std::vector<std::uint8_t> plates(spheres, 0);
+  for (std::size_t k = 0; k < spheres; ++k) plates[static_cast<std::size_t>(root(static_cast<std::int32_t>(k)))] |= touches(k);
+  std::vector<std::uint8_t> on_path(spheres, 0);
+  for (std::size_t k = 0; k < spheres; ++k) on_path[k] = plates[static_cast<std::size_t>(root(static_cast<std::int32_t>(k)))] == 3;
+  return on_path;
+}
+
+/// Coincident centres are refused before the engine numbers its spheres in spatial order, so the message names
+/// the input rows.
+void require_distinct_centres(const std::vector<Sphere>& spheres) {
+  std::vector<std::size_t> by_centre(spheres.size());
+  for (std::size_t k = 0; k < by_centre.size(); ++k) by_centre[k] = k;
+  const auto centre = [&](std::size_t k) { return std::make_tuple(spheres[k].x, spheres[k].y, spheres[k].z); };
+  std::sort(by_centre.begin(), by_centre.end(),
+            [&](std::size_t a, std::size_t b) { return std::make_pair(centre(a), a) < std::make_pair(centre(b), b); });
+  for (std::size_t k = 1; k < by_centre.size(); ++k)
+    if (centre(by_centre[k - 1]) == centre(by_centre[k])) {
+      const Sphere& s = spheres[by_centre[k]];
+      throw InputError(fmt::format("spheres {} and {} (input rows, from 0) have the same centre ({:g}, {:g}, {:g})",
+                                   by_centre[k - 1], by_centre[k], s.x, s.y, s.z));
+    }
+}
+
 /// order[k] = row for every k  ->  result[row] = k.
 std::vector<std::int32_t> inverse_permutation(const std::vector<std::int32_t>& order) {
   std::vector<std::int32_t> inverse(order.size());
@@ -185,6 +222,7 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
   require_positive("target strain", request_.target_strain);
   if (request_.target_strain >= 1.0) throw InputError("target strain must be below 1");
   if (request_.spheres.empty()) throw InputError("the sphere model holds no spheres");
+  require_distinct_centres(request.spheres);
   sphere_rows_ = spatial_order(request.spheres);
   for (std::size_t k = 0; k < sphere_rows_.size(); ++k) request_.spheres[k] = request.spheres[sphere_rows_[k]];
   for (double s : request_.record_strains) {
@@ -231,7 +269,6 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
       system_->add_wall({high, -normal, {}});
     }
   height_ = box.upper.z - box.lower.z;
-  area_ = (box.upper.x - box.lower.x) * (box.upper.y - box.lower.y);
   if (engine.bond_rule == BondRule::kSolidNeck) {
     if (request_.network.empty())
       throw InputError(
@@ -254,10 +291,25 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
   initial_bonds_ = BondGraph(*system_);
   clamp_plate_spheres(bottom, top);
   system_->initialize();
+  set_loaded_area(bottom, top);
 
   top_wall_start_ = top;
   if (request_.control_point_carriers.empty()) {
-    for (const Vec3& p : request_.control_points) carriers_.push_back(carrier_sphere(request_.spheres, p));
+    // A point in solid no sphere covers (the model's volume loss) is carried by the nearest sphere, as the FEM
+    // evaluates a point in a pore at the nearest mesh vertex; a point more than two voxels outside the box of
+    // the sphere surfaces is not in the model at all (a typo, another frame).
+    for (std::size_t k = 0; k < request_.control_points.size(); ++k) {
+      const Vec3& p = request_.control_points[k];
+      double outside = 0;
+      for (int a = 0; a < 3; ++a) outside = std::max({outside, box.lower[a] - p[a], p[a] - box.upper[a]});
+      if (outside > 2.0)
+        throw InputError(fmt::format(
+            "control point {} ({:g}, {:g}, {:g}) lies {:.4g} outside the sphere model's box [{:g}, {:g}] x [{:g}, {:g}] x "
+            "[{:g}, {:g}]: it is not in the model",
+            request_.control_point_names[k], p.x, p.y, p.z, outside, box.lower.x, box.upper.x, box.lower.y, box.upper.y,
+            box.lower.z, box.upper.z));
+      carriers_.push_back(carrier_sphere(request_.spheres, p));
+    }
   } else {
     if (request_.control_point_carriers.size() != request_.control_points.size())
       throw InputError("control_point_carriers must name a sphere for every control point");
@@ -290,17 +342,53 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
       loading.loading_velocity > 0 ? loading.loading_velocity : travel / (duration_default - 0.5 * ramp_time_);
   if (loading.loading_velocity > 0) ramp_time_ = std::min(ramp_time_, travel / loading_velocity_);
   const double duration = travel / loading_velocity_ + 0.5 * ramp_time_;
+  // A load that reaches the target before a P wave has crossed the sample once cannot have a quasi-static
+  // response: the far plate has not felt it yet, and the stress and modulus would be those of a shock.
+  if (duration < (1.0 - 1e-9) * transit_time_)
+    throw InputError(fmt::format(
+        "loading_velocity {:.4g} reaches the target strain in {:.3g} s, less than one P-wave transit time of the "
+        "sample ({:.3g} s): no quasi-static response is possible; use at most {:.4g} (0 sets it from "
+        "loading_transit_times)",
+        loading_velocity_, duration, transit_time_, travel / (transit_time_ - 0.5 * ramp_time_)));
   const double expected_steps = duration / system_->time_step();
   if (expected_steps > 1e11)
     throw InputError(fmt::format("the run would need {:.3g} steps; raise loading_velocity", expected_steps));
   row_interval_ = std::max<std::int64_t>(1, std::llround(expected_steps / loading.stress_rows));
 
-  if (!request_.out_dir.empty()) ensure_directory(request_.out_dir + "/frames");
   record_row();
-  if (!request_.out_dir.empty()) write_frame(0.0);
 }
 
 CompressionRun::~CompressionRun() = default;
+
+// Loaded area: the x-y extent of the spheres on a path of bonds or neighbour pairs (the engine's lists: pairs
+// within the contact range and its skin) between the plates, so that spheres nothing ties to the sample (a
+// stray row of a sphere CSV, a loose grain) neither widen the area nor dilute the stress; with periodic sides
+// the cell's area. A model with no such path does not connect the plates.
+void CompressionRun::set_loaded_area(double bottom, double top) {
+  const Periodicity& periodic = system_->periodicity();
+  if (periodic.periodic[0]) {
+    area_ = periodic.length[0] * periodic.length[1];
+    return;
+  }
+  const double reach = request_.params.engine.contact_reference_gap + 1e-9 * height_;
+  std::vector<std::uint8_t> plate(request_.spheres.size(), 0);
+  for (const std::int32_t k : bottom_plate_spheres_) plate[static_cast<std::size_t>(k)] |= 1;
+  for (const std::int32_t k : top_plate_spheres_) plate[static_cast<std::size_t>(k)] |= 2;
+  const std::vector<std::uint8_t> on_path = on_load_path(request_.spheres.size(), system_->bonds(), system_->contacts(), [&](std::size_t k) {
+    const Sphere& s = request_.spheres[k];
+    return static_cast<std::uint8_t>(plate[k] | (s.z - s.r - bottom <= reach ? 1 : 0) | (top - (s.z + s.r) <= reach ? 2 : 0));
+  });
+  std::vector<Sphere> loaded;
+  for (std::size_t k = 0; k < on_path.size(); ++k)
+    if (on_path[k]) loaded.push_back(request_.spheres[k]);
+  if (loaded.empty())
+    throw InputError(fmt::format("no path of bonded or neighbouring spheres connects the bottom plate (z = {:g}) "
+                                 "to the top plate (z = {:g}): the sphere model does not connect the loaded faces",
+                                 bottom, top));
+  spheres_off_load_path_ = request_.spheres.size() - loaded.size();
+  const Extent e = sphere_extent(loaded);
+  area_ = (e.upper.x - e.lower.x) * (e.upper.y - e.lower.y);
+}
 
 // Clamped plates (DESIGN.md §5): the spheres that touch a plate in the reference state are its grip on the
 // sample and move with it, without sliding or rotating (DemSystem::prescribe_velocity takes a sphere out of
@@ -476,6 +564,11 @@ void CompressionRun::record_strain_crossings(double previous_strain) {
 bool CompressionRun::run(std::int64_t max_steps) {
   const double start = wall_seconds();
   if (last_progress_ == 0.0) last_progress_ = start;
+  // The unloaded frame is written by the first run, not the constructor: a refused restore leaves no output.
+  if (frames_.empty() && system_->step_count() == 0 && !request_.out_dir.empty()) {
+    ensure_directory(request_.out_dir + "/frames");
+    write_frame(0.0);
+  }
   Wall& top = system_->walls()[top_wall_];
   const CompressionParams& loading = request_.params.compression;
   const double dt = system_->time_step();
@@ -689,6 +782,7 @@ nlohmann::json CompressionRun::summary() const {
   j["neighbour_rebuilds"] = s.neighbour_rebuilds();
   j["sample_height"] = height_;
   j["loaded_area"] = area_;
+  j["spheres_off_the_load_path"] = spheres_off_load_path_;
   j["transit_time"] = transit_time_;
   j["loading_velocity"] = loading_velocity_;
   j["ramp_time"] = ramp_time_;
@@ -719,10 +813,11 @@ nlohmann::json CompressionRun::summary() const {
                               : nlohmann::json(nullptr);
   // Quasi-static index: kinetic / elastic energy, worst over the modulus window and at the end. (Early in the
   // run the affine velocity field alone makes it large: KE/E ~ (target/strain)^2 / (3 transit_times^2).)
-  double worst = 0;
+  // No row in the window (a run too short for its rows): null, not a reassuring 0.
+  nlohmann::json worst = nullptr;
   for (const StressStrainRow& r : rows_)
     if (r.strain >= from && r.strain <= to && r.elastic_energy > 0)
-      worst = std::max(worst, r.kinetic_energy / r.elastic_energy);
+      worst = std::max(worst.is_null() ? 0.0 : worst.get<double>(), r.kinetic_energy / r.elastic_energy);
   const StressStrainRow& last = rows_.back();
   j["quasi_static_index"] = {{"max_in_modulus_window", worst},
                              {"final", last.elastic_energy > 0 ? last.kinetic_energy / last.elastic_energy : 0.0}};

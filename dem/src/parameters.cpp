@@ -7,6 +7,7 @@
 #include <functional>
 #include <sstream>
 
+#include "demfem/common/case_tables.hpp"
 #include "demfem/common/error.hpp"
 
 namespace demfem::dem {
@@ -263,6 +264,9 @@ void apply_overrides(DemParameters& params, const std::vector<std::string>& assi
 
 void load_case_parameters(DemParameters& params, const std::string& case_path) {
   const toml::table table = parse_case(case_path);
+  std::vector<std::string> entries;
+  for (const auto& [name, node] : table) entries.emplace_back(name.str());
+  check_case_entries(entries, case_path);
   const toml::node* dem = table.get("dem");
   if (!dem) return;
   const toml::table* dem_table = dem->as_table();

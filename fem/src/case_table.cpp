@@ -1,8 +1,12 @@
 #include "demfem/fem/case_table.hpp"
 
+#include <string>
+#include <vector>
+
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "demfem/common/case_tables.hpp"
 #include "demfem/common/error.hpp"
 
 namespace demfem::fem {
@@ -14,6 +18,9 @@ void load_fem_table(const std::string& path, Problem& problem, bool& vtu) {
   } catch (const toml::parse_error& e) {
     throw InputError(fmt::format("case {}: {}", path, e.description()));
   }
+  std::vector<std::string> entries;
+  for (const auto& [name, entry] : table) entries.emplace_back(name.str());
+  check_case_entries(entries, path);
   const toml::node* node = table.get("fem");
   if (node == nullptr) return;
   const toml::table* fem = node->as_table();

@@ -177,23 +177,6 @@ void cell_stiffness(FEValues<3>& fe_values, const internal::Lame& lame, FullMatr
     for (unsigned j = i + 1; j < n; ++j) K(i, j) = K(j, i);
 }
 
-void check_problem(const Problem& p) {
-  if (p.degree != 1 && p.degree != 2) throw InputError("fem: degree must be 1 or 2");
-  require_positive("youngs_modulus", p.material.youngs_modulus);
-  if (!(p.material.poisson_ratio > -1 && p.material.poisson_ratio < 0.5))
-    throw InputError("fem: poisson_ratio must lie in (-1, 0.5)");
-  if (p.strains.empty()) throw InputError("fem: no strain level given");
-  for (double e : p.strains) require_finite("strain", e);
-  if (std::all_of(p.strains.begin(), p.strains.end(), [](double e) { return e == 0; }))
-    throw InputError("fem: every strain level is zero");
-  require_positive("relative_tolerance", p.solver.relative_tolerance);
-  if (p.solver.max_iterations <= 0) throw InputError("fem: max_iterations must be positive");
-  if (p.solver.preconditioner != "gamg" && p.solver.preconditioner != "mumps")
-    throw InputError("fem: preconditioner must be gamg or mumps");
-  for (const auto& x : p.points)
-    for (double c : x) require_finite("point coordinate", c);
-}
-
 struct KspResult {
   int iterations = 0;
   double relative_residual = 0;
@@ -350,6 +333,27 @@ void remove_in_plane_rigid_motion(const DoFHandler<3>& dof, const Mapping<3>& ma
 }
 
 }  // namespace
+
+void check_problem(const Problem& p) {
+  if (p.degree != 1 && p.degree != 2) throw InputError("fem: degree must be 1 or 2");
+  require_positive("youngs_modulus", p.material.youngs_modulus);
+  if (!(p.material.poisson_ratio > -1 && p.material.poisson_ratio < 0.5))
+    throw InputError("fem: poisson_ratio must lie in (-1, 0.5)");
+  if (p.strains.empty()) throw InputError("fem: no strain level given");
+  // The same strain levels the DEM and validate take: compression positive, below 1.
+  for (double e : p.strains) {
+    require_non_negative("strain", e);
+    if (e >= 1) throw InputError(fmt::format("fem: strain {} is not below 1", e));
+  }
+  if (std::all_of(p.strains.begin(), p.strains.end(), [](double e) { return e == 0; }))
+    throw InputError("fem: every strain level is zero");
+  require_positive("relative_tolerance", p.solver.relative_tolerance);
+  if (p.solver.max_iterations <= 0) throw InputError("fem: max_iterations must be positive");
+  if (p.solver.preconditioner != "gamg" && p.solver.preconditioner != "mumps")
+    throw InputError("fem: preconditioner must be gamg or mumps");
+  for (const auto& x : p.points)
+    for (double c : x) require_finite("point coordinate", c);
+}
 
 const char* loading_name(Loading loading) { return loading == Loading::roller_roller ? "roller" : "clamped"; }
 

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "demfem/common/error.hpp"
+#include "demfem/common/cli_checks.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/meshing/generators.hpp"
@@ -19,15 +20,6 @@
 
 namespace demfem::meshing {
 namespace {
-
-/// A count of Monte Carlo points: CLI11 reads "-5" into an unsigned option as 2^64 - 5, so the text itself must be
-/// a positive whole number.
-const CLI::Validator kPositiveCount(
-    [](const std::string& text) {
-      const bool digits = !text.empty() && text.find_first_not_of("0123456789") == std::string::npos;
-      return digits && text.find_first_not_of('0') != std::string::npos ? std::string() : "must be a positive whole number, not " + text;
-    },
-    "COUNT");
 
 void add_generate(CLI::App& app, int& exit_code) {
   struct Args {
@@ -124,6 +116,9 @@ void add_spheres(CLI::App& app, int& exit_code) {
     if (args->automatic && (cmd->count("--eps") || cmd->count("--rmax") || cmd->count("--rmin")))
       throw InputError("--auto chooses eps, R_max and R_min itself: give either --auto or those");
     params.validate();
+    for (const auto& [option, path] : {std::pair<const char*, const std::string&>{"--out", args->out}, {"--network", args->network},
+                                       {"--stats", args->stats}, {"--vtp", args->vtp}})
+      check_output_file(option, path);
     VoxelImage image = args->image.read();
     nlohmann::json cleaning;
     if (args->clean) {

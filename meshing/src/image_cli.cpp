@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "demfem/common/cli_checks.hpp"
 #include "demfem/common/error.hpp"
 
 namespace demfem::meshing {
@@ -37,9 +38,9 @@ void add_image_options(CLI::App* cmd, ImageArgs& args) {
       ->required();
   cmd->add_option("--dims", args.dims, "NX NY NZ of a headerless .raw image")->expected(3);
   cmd->add_option("--solid", args.solid_values, "stored value(s) that are solid, e.g. --solid 1,2")->delimiter(',');
-  cmd->add_option("--threshold", args.threshold, "stored values >= T are solid")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threshold", args.threshold, "stored values >= T are solid")->check(kNonNegativeNumber);
   cmd->add_option("--voxel-size", args.voxel_size_m, "physical voxel edge [m] (overrides the file)")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositiveNumber);
   cmd->add_option("--crop", args.crop, "use only the box of voxels X0 Y0 Z0 NX NY NZ (origin and size) of the image")
       ->expected(6);
 }

@@ -109,6 +109,9 @@ TEST(Cli, BadImagesGiveOneLineAndExitTwo) {
   expect_bad_input(berea() + " --dims 100 100 100 --mc-samples -5", "--mc-samples");
   expect_bad_input(berea() + " --dims 100 100 100 --threshold nan", "--threshold");
   expect_bad_input(berea() + " --dims 100 100 100 --voxel-size nan", "--voxel-size");
+  // Item 11: an output that cannot be written is refused before the sphere CSV is.
+  expect_bad_input(berea() + " --dims 100 100 100 --stats /nonexistent/stats.json", "--stats /nonexistent/stats.json");
+  expect_bad_input(berea() + " --dims 100 100 100 --vtp " + scratch().string(), "is a directory");
 }
 
 TEST(Cli, HugeEpsKeepsOnlyWhatNoLargerSphereRemoves) {

@@ -110,6 +110,63 @@ TEST(DemCompression, ControlPointsMoveRigidlyWithTheirCarrierSphere) {
   EXPECT_DOUBLE_EQ(u.z, 0.0);
 }
 
+TEST(DemCompression, ControlPointOutsideTheSphereModelIsRefused) {
+  CompressionRequest request = block_request(cubic_block(3, 3, 6), 0.01);
+  request.control_points = {{1.5, 1.5, 3.0}, {4.9, 1.5, 3.0}};  // in a sphere; 1.9 voxels off the model's box
+  EXPECT_NO_THROW(CompressionRun{request});
+  request.control_points.push_back({500, 1.5, 3.0});
+  try {
+    CompressionRun run(request);
+    FAIL() << "a control point 497 voxels off the model was carried";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("control point 2 (500, 1.5, 3) lies 497 outside"), std::string::npos) << e.what();
+  }
+}
+
+TEST(DemCompression, LoadingFasterThanAWaveCrossesTheSampleIsRefused) {
+  CompressionRequest request = block_request(cubic_block(3, 3, 6), 0.002);
+  request.params.compression.loading_velocity = 10;  // the target in a few steps, before the sample can respond
+  EXPECT_THROW(CompressionRun{request}, InputError);
+  request.params.compression.loading_velocity = 0;
+  request.params.compression.loading_transit_times = 0.5;
+  EXPECT_THROW(CompressionRun{request}, InputError);
+  request.params.compression.loading_transit_times = 1.0;  // the fastest load allowed
+  CompressionRun run(request);
+  ASSERT_TRUE(run.run());
+  EXPECT_FALSE(run.summary()["quasi_static_index"]["max_in_modulus_window"].is_null());
+}
+
+TEST(DemCompression, SpheresOffTheBondedLoadPathNeitherWidenTheAreaNorCarryLoad) {
+  const CompressionRequest clean = block_request(cubic_block(3, 3, 6), 0.01);
+  CompressionRun reference(clean);
+  ASSERT_TRUE(reference.run());
+  EXPECT_DOUBLE_EQ(reference.loaded_area(), 9.0);
+  CompressionRequest stray = clean;
+  stray.spheres.push_back({1e7, 1.5, 3.0, 0.5});  // one far-off row of a sphere CSV
+  CompressionRun run(stray);
+  EXPECT_DOUBLE_EQ(run.loaded_area(), 9.0);
+  ASSERT_TRUE(run.run());
+  EXPECT_EQ(run.summary()["spheres_off_the_load_path"], 1);
+  const double expected = reference.summary()["modulus"]["value"];
+  EXPECT_NEAR(run.summary()["modulus"]["value"].get<double>(), expected, 1e-6 * expected);
+  stray.spheres.back() = {1.5, 1.5, 1e7, 0.5};  // far above: the plates no longer hold the block
+  EXPECT_THROW(CompressionRun{stray}, InputError);
+}
+
+TEST(DemCompression, ARefusedRestartLeavesNoOutput) {
+  CompressionRequest request = block_request(cubic_block(3, 3, 6), 0.01);
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "demfem_refused_restart";
+  std::filesystem::remove_all(dir);
+  const std::string junk = (std::filesystem::temp_directory_path() / "demfem_not_a_checkpoint.bin").string();
+  std::ofstream(junk) << "not a checkpoint";
+  request.out_dir = dir.string();
+  CompressionRun run(request);
+  EXPECT_THROW(run.restore(junk), InputError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "frames"));
+  std::filesystem::remove(junk);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(DemCompression, RecordsPointsAtTheRequestedStrains) {
   CompressionRequest request = block_request(cubic_block(3, 3, 6), 0.01);
   request.control_points = {{1.5, 1.5, 5.5}, {1.5, 1.5, 0.5}};

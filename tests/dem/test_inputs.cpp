@@ -77,6 +77,14 @@ TEST_F(DemInputs, CommandRejectsNanParameterUnknownKeyAndOverlappingWalls) {
   const std::string case_file = write("case.toml", "[dem]\nbond_young_modulus = -2e6\n");
   EXPECT_EQ(demfem_dem(spheres + " --strain-to 0.01 --case " + case_file, message), kExitBadInput);
   EXPECT_NE(message.find("bond_young_modulus must be positive"), std::string::npos) << message;
+  // Issue 14 item 12: a misspelt table, coincident rows, a needless thread count.
+  EXPECT_EQ(demfem_dem(spheres + " --strain-to 0.01 --case " + write("typo.toml", "[demm]\ndensity = 1\n"), message), kExitBadInput);
+  EXPECT_NE(message.find("unknown table or key [demm]"), std::string::npos) << message;
+  const std::string twice = write("twice.csv", "x,y,z,r\n0.5,0.5,0.5,0.5\n0.5,0.5,1.5,0.5\n0.5,0.5,0.5,0.5\n");
+  EXPECT_EQ(demfem_dem(twice + " --strain-to 0.01", message), kExitBadInput);
+  EXPECT_NE(message.find("spheres 0 and 2 (input rows, from 0) have the same centre"), std::string::npos) << message;
+  EXPECT_EQ(demfem_dem(spheres + " --strain-to 0.01 --threads 0", message), kExitBadInput);
+  EXPECT_NE(message.find("--threads"), std::string::npos) << message;
 }
 
 TEST_F(DemInputs, CommandRunsAndWritesEveryOutput) {

@@ -88,6 +88,14 @@ TEST_F(Commands, BadInputExitsWithTwo) {
     for (int i = 0; i < 6; ++i) slab.data[slab.index(i, j, 2)] = 1;
   write_raw(path("slab.raw"), slab);
   EXPECT_EQ(run(fmt::format("mesh {} --dims 6 6 6 --out {}", path("slab.raw"), path("m.msh"))), 2);
+  // Issue 14 item 2: a size far below the voxel once grew past 2.4 GB and kept going; now it is refused at once.
+  const auto refused = demfem::testing::run_command(
+      fmt::format("{} mesh {} --dims 12 12 12 --cell-size 1e-3 --out {}", DEMFEM_BINARY, path("sample.raw"), path("tiny.msh")));
+  EXPECT_EQ(refused.status, 2) << refused.output;
+  EXPECT_NE(refused.output.find("cell_size 0.001"), std::string::npos) << refused.output;
+  EXPECT_FALSE(std::filesystem::exists(path("tiny.msh")));
+  // For CGAL the mesh's facet_distance: one far below the voxel asks for a surface without end.
+  EXPECT_EQ(run(fmt::format("mesh {} --dims 12 12 12 --facet-distance 1e-9 --out {}", path("sample.raw"), path("tiny.msh"))), 2);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -220,7 +221,20 @@ TEST(Validate, BadCaseFilesExitWithTwo) {
   bad("[geometry]\nsource = \"file\"\npath = \"missing.raw\"\n", "does not exist");
   bad(geometry + "[dem]\nbond_modulus = 1\n", "bond_modulus");
   bad(geometry + "[loading]\nboundary = \"glued\"\n", "loading.boundary");
+  // Tables the FEM and the mesher read are checked before the DEM runs: nothing of a model is left behind.
+  for (const auto& [table, words] : {std::pair<std::string, std::string>{"[fem]\npoisson_ratio = 0.5\n", "poisson_ratio"},
+                                     {"[fem]\ndegree = 3\n", "degree"},
+                                     {"[fem]\ndegree = \"two\"\n", "fem.degree"}}) {
+    fs::remove_all(dir / "out");
+    bad(geometry + table, words);
+    EXPECT_FALSE(fs::exists(dir / "out" / "dem")) << table;
+  }
   EXPECT_EQ(run("no_such_case").status, 2);
+  // --quick on a case without a [quick] table would run the full case: refused, and the message names the file.
+  std::ofstream(dir / "no_quick.toml") << geometry;
+  const Result quick = run((dir / "no_quick.toml").string() + " --quick --out " + (dir / "out").string());
+  EXPECT_EQ(quick.status, 2) << quick.output;
+  EXPECT_NE(quick.output.find("no_quick.toml: --quick needs a [quick] table"), std::string::npos) << quick.output;
 }
 
 TEST(Validate, SweepJudgesEveryRunAgainstTheFinestFemAndAgreesWithValidate) {

@@ -151,6 +151,8 @@ int validate_crops(const ValidateOptions& options) {
   if (c.geometry.source != GeometrySpec::Source::kFile)
     throw InputError(fmt::format("--crops needs a case whose [geometry] is an image file; {} is generated", c.name));
   const CropsSpec& spec = c.crops;
+  if (root && !spec.from_table)
+    std::cout << fmt::format("note: the case has no [crops] table: {} crops of {}^3 voxels, seed {}\n", spec.count, spec.size, spec.seed);
   const meshing::Dims dims = case_image(c).dims;  // reads (and so checks) the image once
   for (int a = 0; a < 3; ++a)
     if (dims[a] < spec.size)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <limits>
 
@@ -43,6 +44,19 @@ std::vector<std::array<double, 3>> section_samples(const meshing::VoxelImage& so
   return out;
 }
 
+/// The FEM problem of the case: its [fem] table, the case's loading and strains, `degree` when above 0.
+fem::Problem fem_problem(const Case& c, const std::string& resolved_case, int degree, bool& vtu) {
+  fem::Problem problem;
+  fem::load_fem_table(resolved_case, problem, vtu);
+  if (degree > 0) problem.degree = degree;
+  problem.loading = fem::loading_from_name(c.loading.boundary);
+  problem.strains.clear();
+  for (double s : c.loading.strains)
+    if (s > 0) problem.strains.push_back(s);
+  if (problem.strains.empty()) throw InputError("loading.strains needs at least one strain above 0");
+  return problem;
+}
+
 }  // namespace
 
 std::vector<std::array<double, 3>> Sample::evaluation_points() const {
@@ -62,8 +76,29 @@ Case resolve_case(const ValidateOptions& options, std::string& resolved_path) {
     write_resolved_case(options.case_path, options.quick, options.overrides, resolved_path);
   }
   fem::on_root_then_share([] {});  // the resolved case exists before any rank reads it
-  return load_case(resolved_path);
+  try {
+    Case c = load_case(resolved_path);
+    // Every table is read and checked before the first model runs: a bad [fem] or [mesh] value is not
+    // reported after the whole DEM has run (each reader throws InputError naming its key).
+    dem::DemParameters dem_params;
+    dem::load_case_parameters(dem_params, resolved_path);
+    dem_params.engine.validate();
+    dem_params.compression.validate();
+    scaled_mesh_options(resolved_path, 1.0);
+    bool vtu = true;
+    fem::check_problem(fem_problem(c, resolved_path, 0, vtu));
+    return c;
+  } catch (const InputError& e) {
+    // The readers name the file they read; the user wrote the case file and the --set values, and a
+    // refused case leaves no resolved copy behind.
+    std::string message = e.what();
+    const std::string user = options.case_path + (options.overrides.empty() ? "" : " with its --set values");
+    for (std::size_t at; (at = message.find(resolved_path)) != std::string::npos;) message.replace(at, resolved_path.size(), user);
+    if (fem::MpiSession::rank() == 0) std::remove(resolved_path.c_str());
+    throw InputError(message);
+  }
 }
+
 
 nlohmann::json validate_run_info(const ValidateOptions& options, const std::string& resolved_path) {
   nlohmann::json run = run_info();
@@ -283,15 +318,8 @@ FemModelRun solve_fem_model(const Case& c, const std::string& resolved_case, con
   }
 
   const double t = wall_seconds();
-  fem::Problem problem;
   bool vtu = true;
-  fem::load_fem_table(resolved_case, problem, vtu);
-  if (degree > 0) problem.degree = degree;
-  problem.loading = fem::loading_from_name(c.loading.boundary);
-  problem.strains.clear();
-  for (double s : c.loading.strains)
-    if (s > 0) problem.strains.push_back(s);
-  if (problem.strains.empty()) throw InputError("loading.strains needs at least one strain above 0");
+  fem::Problem problem = fem_problem(c, resolved_case, degree, vtu);
   problem.points = std::move(points);
   fem::broadcast_points(problem.points);
   if (vtu && !vtu_dir.empty()) problem.vtu_directory = vtu_dir;

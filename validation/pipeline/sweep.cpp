@@ -81,6 +81,12 @@ int validate_sweep(const ValidateOptions& options) {
   std::string resolved;
   const Case c = resolve_case(options, resolved);
   const SweepSpec& sweep = c.sweep;
+  if (root && !sweep.from_table) {
+    std::vector<double> eps;
+    for (const auto& s : sweep.spheres) eps.push_back(s.eps);
+    std::cout << fmt::format("note: the case has no [sweep] table: the default sweep runs (eps {}, mesh scales {}, degrees {})\n",
+                             fmt::join(eps, ", "), fmt::join(sweep.mesh_scales, ", "), fmt::join(sweep.degrees, ", "));
+  }
   Sample sample;
   fem::on_root_then_share([&] { sample = prepare_sample(c); });
   std::vector<std::array<double, 3>> control_xyz;

@@ -1,6 +1,7 @@
 #include "demfem/validation/case.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -10,9 +11,20 @@
 #include <toml++/toml.h>
 
 #include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
 
 namespace demfem::validation {
 namespace {
+
+/// A validate run holds at least the image, its cleaned copy and the distance map (1 + 1 + 4 bytes a voxel):
+/// an image size beyond the machine's memory is refused with the figure, not met by std::bad_alloc later.
+void require_image_fits_in_memory(const std::string& key, const std::array<double, 3>& dims) {
+  const double voxels = dims[0] * dims[1] * dims[2], bytes = 6.0 * voxels;
+  if (bytes > physical_memory_bytes())
+    throw InputError(fmt::format("{}: an image of {:g} x {:g} x {:g} voxels needs at least {:.3g} GB (6 bytes a voxel), "
+                                 "more than this machine's {:.3g} GB",
+                                 key, dims[0], dims[1], dims[2], bytes / 1e9, physical_memory_bytes() / 1e9));
+}
 
 namespace fs = std::filesystem;
 
@@ -80,6 +92,7 @@ GeometrySpec read_geometry(const toml::table& table, const fs::path& case_dir) {
     g.lattice = r.string("lattice", "");
     const double size = r.number("size", 100);
     if (size != std::floor(size) || size < 4) throw InputError("geometry.size must be an integer >= 4");
+    require_image_fits_in_memory("geometry.size", {size, size, size});
     g.size = int(size);
     if (g.lattice == "fcc") {
       g.fcc.corner = r.number("corner_radius", g.fcc.corner);
@@ -101,10 +114,10 @@ GeometrySpec read_geometry(const toml::table& table, const fs::path& case_dir) {
     if (!dims.empty()) {
       if (dims.size() != 3) throw InputError("geometry.dims needs three values [nx, ny, nz]");
       meshing::Dims d{};
-      for (int a = 0; a < 3; ++a) {
+      for (int a = 0; a < 3; ++a)
         if (dims[a] != std::floor(dims[a]) || dims[a] < 1) throw InputError("geometry.dims must be positive integers");
-        d[a] = std::int64_t(dims[a]);
-      }
+      require_image_fits_in_memory("geometry.dims", {dims[0], dims[1], dims[2]});
+      for (int a = 0; a < 3; ++a) d[a] = std::int64_t(dims[a]);
       g.read.dims = d;
     }
     for (double v : r.numbers("solid")) {
@@ -195,6 +208,7 @@ std::int64_t whole_number(TableReader& r, const std::string& key, std::int64_t f
 CropsSpec read_crops(const toml::table* table) {
   CropsSpec crops;
   if (!table) return crops;
+  crops.from_table = true;
   TableReader r(*table, "crops");
   crops.count = int(std::min<std::int64_t>(whole_number(r, "count", crops.count, 1), 100000));
   crops.size = int(std::min<std::int64_t>(whole_number(r, "size", crops.size, 8), 100000));
@@ -213,6 +227,7 @@ SweepSpec read_sweep(const toml::table* table, const meshing::SphereModelParams&
     if (std::none_of(sweep.spheres.begin(), sweep.spheres.end(), [&](const auto& t) { return t.eps == eps; })) sweep.spheres.push_back(s);
   }
   if (!table) return sweep;
+  sweep.from_table = true;
   TableReader r(*table, "sweep");
   if (const toml::node* node = r.find("spheres")) {
     const toml::array* entries = node->as_array();

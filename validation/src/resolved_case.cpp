@@ -85,6 +85,8 @@ void write_resolved_case(const std::string& case_path, bool quick, const std::ve
   if (toml::table* geometry = root["geometry"].as_table())
     if (auto path = (*geometry)["path"].value<std::string>(); path && fs::path(*path).is_relative())
       geometry->insert_or_assign("path", fs::absolute(fs::path(case_path).parent_path() / *path).lexically_normal().string());
+  if (quick && !root.get("quick"))
+    throw InputError(fmt::format("{}: --quick needs a [quick] table in the case (what a quick run changes)", case_path));
   if (const toml::node* quick_node = root.get("quick")) {
     const toml::table* quick_table = quick_node->as_table();
     if (!quick_table) throw InputError(fmt::format("{}: quick must be a table", case_path));

@@ -389,6 +389,33 @@ TetMesh mesh_once(const IndicatorField& field, const ImageMeshOptions& options, 
   return mesh;
 }
 
+// Mesh_3 refines until every tet meets the criteria, however many that takes: a size far below the voxel
+// would grow until the machine runs out of memory. A lower bound on the count, from the solid volume over a
+// regular tet of circumradius cell_size (0.513 R^3) and the voxel surface over a triangle of circumradius
+// facet_size (1.30 R^2; a facet_distance d caps the facet near unit curvature at sqrt(8 d)), times the
+// ~0.6 KB a tet of a finished mesh took here (berea_icl_100: 105k tets at 250 MB, 466k at 470 MB; the real
+// counts were 2.4-4.4x the bound), is checked against the physical memory before CGAL starts.
+void check_mesh_fits_in_memory(const VoxelImage& image, std::size_t solid, const ImageMeshOptions& o) {
+  std::size_t faces = 0;  // voxel faces between solid and pore (the box faces do not count)
+  for (std::int64_t k = 0; k < image.dims[2]; ++k)
+    for (std::int64_t j = 0; j < image.dims[1]; ++j)
+      for (std::int64_t i = 0; i < image.dims[0]; ++i) {
+        const bool here = image.solid(i, j, k);
+        faces += (i + 1 < image.dims[0] && here != image.solid(i + 1, j, k)) +
+                 (j + 1 < image.dims[1] && here != image.solid(i, j + 1, k)) +
+                 (k + 1 < image.dims[2] && here != image.solid(i, j, k + 1));
+      }
+  const double facet = std::min(o.facet_size, std::sqrt(8.0 * o.facet_distance));
+  const double tets = std::max(static_cast<double>(solid) / (0.513 * std::pow(o.cell_size, 3)),
+                               static_cast<double>(faces) / (1.30 * facet * facet));
+  const double bytes = 600.0 * tets;
+  const double memory = physical_memory_bytes();
+  if (bytes > memory)
+    throw InputError(fmt::format("mesh: cell_size {:g}, facet_size {:g} and facet_distance {:g} need an estimated {:.3g} "
+                                 "tetrahedra ({:.3g} GB) on {} solid voxels, more than this machine's {:.3g} GB; raise them",
+                                 o.cell_size, o.facet_size, o.facet_distance, tets, bytes / 1e9, solid, memory / 1e9));
+}
+
 }  // namespace
 
 TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, ImageMeshReport* report_out) {
@@ -396,6 +423,7 @@ TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, Ima
   if (image.size() == 0 || image.data.size() != image.size()) throw InputError("mesh: image data does not match its dimensions");
   const std::size_t solid = image.count_solid();
   if (solid == 0) throw InputError("mesh: the image has no solid voxel");
+  check_mesh_fits_in_memory(image, solid, options);
   ImageMeshReport report;
   report.voxel_volume = static_cast<double>(solid);
   const double t_start = wall_seconds();

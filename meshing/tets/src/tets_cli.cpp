@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "demfem/common/case_tables.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/meshing/image_cli.hpp"
@@ -23,6 +24,9 @@ void load_mesh_options(ImageMeshOptions& options, const std::string& case_path) 
   } catch (const toml::parse_error& e) {
     throw InputError(fmt::format("case {}: {}", case_path, e.description()));
   }
+  std::vector<std::string> entries;
+  for (const auto& [name, entry] : table) entries.emplace_back(name.str());
+  check_case_entries(entries, case_path);
   const toml::node* node = table.get("mesh");
   if (node == nullptr) return;
   const toml::table* mesh = node->as_table();

@@ -135,6 +135,7 @@ class CompressionRun {
 
  private:
   void clamp_plate_spheres(double bottom, double top);
+  void set_loaded_area(double bottom, double top);
   double plate_force_z(std::size_t wall, const std::vector<std::int32_t>& plate_spheres) const;
   void classify_new_contacts();
   void record_row();
@@ -160,6 +161,7 @@ class CompressionRun {
   BondGraph initial_bonds_;
   std::vector<double> record_strains_;
   double height_ = 0, area_ = 0, top_wall_start_ = 0;
+  std::size_t spheres_off_load_path_ = 0;  ///< spheres of clusters that touch at most one plate
   double loading_velocity_ = 0, ramp_time_ = 0, transit_time_ = 0;
   std::int64_t row_interval_ = 1;
   std::vector<Vec3> previous_displacements_, current_displacements_;  // per step, reused

@@ -91,6 +91,10 @@ struct Result {
   std::vector<std::string> vtu_files;
 };
 
+/// Throws InputError naming the first bad field of problem (degree, material, strains, solver); solve()
+/// calls it, and a caller can call it before it starts anything else.
+void check_problem(const Problem& problem);
+
 /// Solves the problem on mesh (identical on every rank; see broadcast_mesh). Collective over
 /// MPI_COMM_WORLD; an MpiSession must be alive. Throws RunError for a singular system (a
 /// face-connected component that touches neither loaded plane, or that only a rigid-body pin

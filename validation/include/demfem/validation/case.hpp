@@ -72,6 +72,7 @@ struct SweepSpec {
   std::vector<meshing::SphereModelParams> spheres;
   std::vector<double> mesh_scales{2.0, 1.5, 1.0};
   std::vector<int> degrees{1, 2};
+  bool from_table = false;  // the case has a [sweep] table (else these defaults, which the run says it uses)
 };
 
 /// [spheres] auto: the sphere model chosen for the image (meshing::choose_sphere_model) instead of given. The
@@ -88,6 +89,7 @@ struct CropsSpec {
   int count = 8;
   int size = 100;
   std::uint64_t seed = 1;
+  bool from_table = false;  // the case has a [crops] table (else these defaults, which the run says it uses)
 };
 
 struct Case {
