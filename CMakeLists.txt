@@ -19,6 +19,14 @@ if(DEMFEM_NATIVE_BENCH)
   string(APPEND CMAKE_CXX_FLAGS_RELEASE " -march=x86-64-v2")
 endif()
 
+# Sanitizer build (issue 14): -DDEMFEM_SANITIZE=address,undefined instruments every target of the tree (not
+# the Debian libraries); bench/fuzz.sh builds it in build-sanitize/ and runs the tests and the long fuzz loop.
+set(DEMFEM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined (empty: none)")
+if(DEMFEM_SANITIZE)
+  add_compile_options(-fsanitize=${DEMFEM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=${DEMFEM_SANITIZE})
+endif()
+
 find_package(OpenMP REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)

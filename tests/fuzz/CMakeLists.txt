@@ -1,0 +1,1 @@
+demfem_add_test(test_fuzz SOURCES test_fuzz_readers.cpp LIBS demfem_validation demfem_dem)
