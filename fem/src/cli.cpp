@@ -114,7 +114,6 @@ void add_commands(CLI::App& app, int& exit_code) {
     }
     for (const auto& p : points) problem.points.push_back(p.xyz);
     if (vtu) problem.vtu_directory = args->out;
-    if (root) ensure_directory(args->out);
 
     meshing::TetMesh mesh;
     nlohmann::json mesh_json;
@@ -127,7 +126,7 @@ void add_commands(CLI::App& app, int& exit_code) {
         mesh_json = {{"source", args->input}, {"cleanup", meshing::to_json(cleanup)}};
       } else {
         args->image.path = args->input;
-        const meshing::CleanedSolid cleaned = meshing::clean_solid(args->image.read());
+        const meshing::CleanedSolid cleaned = args->image.clean(args->image.read());
         meshing::ImageMeshOptions options;
         if (!args->case_path.empty()) meshing::load_mesh_options(options, args->case_path);
         meshing::ImageMeshReport report;
@@ -140,6 +139,7 @@ void add_commands(CLI::App& app, int& exit_code) {
       mesh_s = wall_seconds() - t;
     });
     broadcast_mesh(mesh);
+    on_root_then_share([&] { ensure_directory(args->out); });  // once the input has been read and meshed
 
     const Result result = solve(mesh, problem);
     if (root) {

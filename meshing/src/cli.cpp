@@ -122,7 +122,7 @@ void add_spheres(CLI::App& app, int& exit_code) {
     VoxelImage image = args->image.read();
     nlohmann::json cleaning;
     if (args->clean) {
-      CleanedSolid cleaned = clean_solid(image);
+      CleanedSolid cleaned = args->image.clean(image);
       cleaning = to_json(cleaned.report);
       image = std::move(cleaned.image);
     }

@@ -33,6 +33,14 @@ VoxelImage ImageArgs::read() const {
   return image;
 }
 
+CleanedSolid ImageArgs::clean(const VoxelImage& image) const {
+  try {
+    return clean_solid(image);
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", path, e.what()));
+  }
+}
+
 void add_image_options(CLI::App* cmd, ImageArgs& args) {
   cmd->add_option("IMAGE", args.path, "voxel image: .raw (with --dims), .mhd, .tif/.tiff, a folder of TIFF slices, .npy")
       ->required();

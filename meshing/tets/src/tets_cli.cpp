@@ -101,7 +101,7 @@ void add_tets_commands(CLI::App& app, int& exit_code) {
     if (args->msh_version != 4.1 && args->msh_version != 2.2) throw InputError("--msh-version must be 4.1 or 2.2");
 
     const VoxelImage image = args->image.read();
-    const CleanedSolid cleaned = clean_solid(image);
+    const CleanedSolid cleaned = args->image.clean(image);
     ImageMeshReport report;
     const TetMesh mesh = mesh_image(cleaned.image, o, &report);
     write_msh(args->out, mesh, args->msh_version, !args->msh_ascii);

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "demfem/meshing/image.hpp"
+#include "demfem/meshing/solid_cleaning.hpp"
 
 namespace CLI {
 class App;
@@ -23,6 +24,9 @@ struct ImageArgs {
   ReadOptions options() const;
   /// read_image with these options; InputError on any problem.
   VoxelImage read() const;
+  /// clean_solid of an image read(), for the commands that load the solid between z = 0 and z = nz: a solid
+  /// that does not connect the loaded faces is an InputError that names the file.
+  CleanedSolid clean(const VoxelImage& image) const;
 };
 
 /// Adds the positional IMAGE and --dims/--solid/--threshold/--voxel-size/--crop to cmd.
