@@ -228,6 +228,28 @@ TEST(ImageMesher, ProtectedContoursKeepTheContactArea) {
   EXPECT_NEAR(report.volume_ratio, 1.0, 0.02);
 }
 
+// A 4 x 4 voxel column under sizes for rock (facet 3): the first mesh holds 0.88 of the solid, an FEM on it
+// would be 12 % soft without a word; the sizes are halved until the mesh holds the interpolated solid to 3 %.
+TEST(ImageMesher, SizesTooCoarseForTheSolidAreHalvedUntilTheMeshHoldsIt) {
+  VoxelImage image = make_image({12, 12, 12});
+  for (int k = 0; k < 12; ++k)
+    for (int j = 4; j < 8; ++j)
+      for (int i = 4; i < 8; ++i) image.data[image.index(i, j, k)] = 1;
+  ImageMeshOptions o;
+  o.facet_size = 3.0, o.cell_size = 3.0;
+  ImageMeshReport report;
+  mesh_image(image, o, &report);
+  EXPECT_LT(report.size_scale, 1.0);
+  EXPECT_GT(report.attempts, 1u);
+  EXPECT_NEAR(report.quality.volume / report.field_volume, 1.0, 0.03);
+  // The corners of a thin column lie outside its interpolated surface: 189 of 192 voxels (4^3 samples a voxel).
+  EXPECT_NEAR(report.field_volume, 189.0, 1.0);
+  // With sizes that fit (and on every rock crop of bench/mesh/mesh_crops.py) the first mesh is kept.
+  o.facet_size = 1.0, o.facet_distance = 0.25, o.cell_size = 1.0;
+  mesh_image(image, o, &report);
+  EXPECT_EQ(report.size_scale, 1.0);
+}
+
 // A crop of the shipped tight sandstone (Pang 1_12) where Mesh_3's protecting balls of two box-face contours
 // leave a flat tet at a box edge (issue 13: found by bench/mesh/mesh_crops.py, crop 30): the sliver goes, the
 // rest is a usable mesh with flat loaded faces.

@@ -14,6 +14,7 @@
 #include <CGAL/Mesh_domain_with_polyline_features_3.h>
 #include <CGAL/Mesh_triangulation_3.h>
 #include <CGAL/Random.h>
+#include <CGAL/assertions_behaviour.h>
 #include <CGAL/version_macros.h>
 #include <CGAL/exude_mesh_3.h>
 #include <CGAL/make_mesh_3.h>
@@ -48,7 +49,9 @@ constexpr int kLabelPore = 0;
 constexpr int kLabelSolid = 1;
 constexpr int kLabelOutsideBox = 2;  // a label of its own: box faces are patch (1,2), pores (0,1)
 constexpr double kIso = 0.5;         // solid where the interpolated indicator is >= 1/2
-constexpr unsigned kMeshAttempts = 3;  // seeds tried before a mesh failure is reported
+constexpr unsigned kMeshAttempts = 3;  // seeds tried at each size before the sizes are halved
+constexpr double kVolumeTolerance = 0.03;    // |mesh volume / field_volume - 1| a usable mesh keeps
+constexpr double kSmallestSizeScale = 1.0 / 32;  // the finest sizes tried: five halvings of the case's
 
 // Solid indicator at voxel centres, optionally Gaussian-smoothed (separable, edge-clamped).
 struct IndicatorField {
@@ -86,6 +89,35 @@ struct IndicatorField {
     return sum;
   }
 };
+
+/// Volume of the region the mesher meshes, {interpolated indicator >= 1/2}: what a fine mesh converges to (for
+/// thin features less than the voxel count: a 2 x 2 voxel column's corners are cut, 0.88 of its voxels). A
+/// voxel whose 27 neighbours' values all lie on one side of 1/2 is wholly in or out (trilinear interpolation is a
+/// convex combination of them); the others are sampled at 4^3 points.
+double field_volume(const IndicatorField& field) {
+  constexpr int kSamples = 4;
+  double volume = 0;
+  for (std::int64_t k = 0; k < field.n[2]; ++k)
+    for (std::int64_t j = 0; j < field.n[1]; ++j)
+      for (std::int64_t i = 0; i < field.n[0]; ++i) {
+        bool any_in = false, any_out = false;
+        for (int dk = -1; dk <= 1; ++dk)
+          for (int dj = -1; dj <= 1; ++dj)
+            for (int di = -1; di <= 1; ++di) (field.at(i + di, j + dj, k + dk) >= kIso ? any_in : any_out) = true;
+        if (!any_out) {
+          volume += 1;
+        } else if (any_in) {
+          int inside = 0;
+          for (int c = 0; c < kSamples; ++c)
+            for (int b = 0; b < kSamples; ++b)
+              for (int a = 0; a < kSamples; ++a)
+                inside += field.interpolate(double(i) + (a + 0.5) / kSamples, double(j) + (b + 0.5) / kSamples,
+                                            double(k) + (c + 0.5) / kSamples) >= kIso;
+          volume += double(inside) / (kSamples * kSamples * kSamples);
+        }
+      }
+  return volume;
+}
 
 IndicatorField make_field(const VoxelImage& image, double sigma) {
   IndicatorField field;
@@ -302,8 +334,10 @@ nlohmann::json to_json(const ImageMeshReport& r) {
           {"protected_polylines", r.protected_polylines},
           {"seed", r.seed},
           {"attempts", r.attempts},
+          {"size_scale", r.size_scale},
           {"voxel_volume", r.voxel_volume},
           {"volume_ratio", r.volume_ratio},
+          {"field_volume", r.field_volume},
           {"refine_s", r.refine_s},
           {"perturb_s", r.perturb_s},
           {"exude_s", r.exude_s},
@@ -316,7 +350,30 @@ std::string cgal_version() { return CGAL_VERSION_STR; }
 namespace {
 
 /// One Mesh_3 run with the random generator seeded by `seed`, exported and finalized (timings into report).
+/// CGAL prints each warning as ten lines on stderr; while a mesh is made, the first warning's explanation is kept
+/// instead and reported, in one line, with the failure it leads to (issue 14).
+class CgalWarnings {
+ public:
+  CgalWarnings() : previous_(CGAL::set_warning_handler(&CgalWarnings::record)) { first().clear(); }
+  ~CgalWarnings() { CGAL::set_warning_handler(previous_); }
+  CgalWarnings(const CgalWarnings&) = delete;
+  CgalWarnings& operator=(const CgalWarnings&) = delete;
+  static std::string& first() {
+    static std::string text;
+    return text;
+  }
+
+ private:
+  static void record(const char*, const char* expression, const char*, int, const char* explanation) {
+    if (!first().empty()) return;
+    const std::string text = explanation && *explanation ? explanation : (expression ? expression : "");
+    first() = text.substr(0, text.find('\n'));
+  }
+  CGAL::Failure_function previous_;
+};
+
 TetMesh mesh_once(const IndicatorField& field, const ImageMeshOptions& options, unsigned seed, ImageMeshReport& report) {
+  const CgalWarnings warnings;
   const double nx = static_cast<double>(field.n[0]), ny = static_cast<double>(field.n[1]), nz = static_cast<double>(field.n[2]);
   const auto label = [&field, nx, ny, nz](const Point& p) -> int {
     const double x = p.x(), y = p.y(), z = p.z();
@@ -381,7 +438,9 @@ TetMesh mesh_once(const IndicatorField& field, const ImageMeshOptions& options, 
     }
     mesh.tets.push_back(tet);
   }
-  if (mesh.tets.empty()) throw RunError("mesh: CGAL Mesh_3 produced no tetrahedra (is the solid thinner than the facet size?)");
+  if (mesh.tets.empty())
+    throw InputError("mesh: CGAL Mesh_3 produced no tetrahedra" +
+                     (CgalWarnings::first().empty() ? std::string() : " (CGAL: " + CgalWarnings::first() + ")"));
   FinalizeOptions finalize;
   finalize.plane_tolerance = options.plane_tolerance;
   report.cleanup = finalize_mesh(mesh, finalize);
@@ -431,24 +490,45 @@ TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, Ima
 
   // The image is valid here, so a mesh the FEM cannot use is the mesher's failure, not the user's (exit 3).
   // A flat tet enclosed by others (finalize_mesh removes those on the boundary) depends on where the
-  // refinement happened to put its points: the next seeds mesh the same solid with other points.
+  // refinement happened to put its points: the next seeds mesh the same solid with other points. And a mesh
+  // must hold the solid: its volume within kVolumeTolerance of the region it meshes (field_volume; the shipped
+  // cases and the rocks' crops are within 1 %). Where the sizes are too coarse for the solid (a column thinner
+  // than the facet size meshes short, or not at all) every size is halved and the solid meshed again.
+  report.field_volume = field_volume(field);
   TetMesh mesh;
-  std::string failure;
-  for (unsigned attempt = 0; attempt < kMeshAttempts; ++attempt) {
-    report.seed = options.seed + attempt;
-    report.attempts = attempt + 1;
-    try {
-      mesh = mesh_once(field, options, report.seed, report);
-      failure.clear();
-      break;
-    } catch (const InputError& e) {
-      failure = e.what();
-      std::cerr << fmt::format("mesh: seed {}: {}; meshing again with seed {}\n", report.seed, failure, report.seed + 1);
+  for (double scale = 1.0;; scale *= 0.5) {
+    ImageMeshOptions sized = options;
+    for (double* size : {&sized.facet_size, &sized.facet_distance, &sized.cell_size, &sized.edge_size}) *size *= scale;
+    if (scale < 1.0) {
+      try {
+        check_mesh_fits_in_memory(image, solid, sized);
+      } catch (const InputError& e) {
+        throw RunError(fmt::format("mesh: the solid needs finer sizes than the case's, and {}", e.what()));
+      }
     }
+    report.size_scale = scale;
+    std::string failure;
+    for (unsigned attempt = 0; attempt < kMeshAttempts; ++attempt) {
+      report.seed = options.seed + attempt;
+      report.attempts += 1;
+      try {
+        mesh = mesh_once(field, sized, report.seed, report);
+        failure.clear();
+        break;
+      } catch (const InputError& e) {
+        failure = e.what();
+        std::cerr << fmt::format("mesh: seed {}: {}; meshing again with seed {}\n", report.seed, failure, report.seed + 1);
+      }
+    }
+    const double ratio = failure.empty() ? mesh_quality(mesh).volume / report.field_volume : 0.0;
+    if (failure.empty() && std::abs(ratio - 1.0) <= kVolumeTolerance) break;
+    const std::string what =
+        failure.empty() ? fmt::format("the mesh holds {:.3f} of the volume inside the solid's surface", ratio) : failure;
+    if (scale <= kSmallestSizeScale)
+      throw RunError(fmt::format("{} (sizes down to x{:g} of facet_size {:g}, each with the seeds {}..{})", what, scale,
+                                 options.facet_size, options.seed, options.seed + kMeshAttempts - 1));
+    std::cerr << fmt::format("mesh: {} at sizes x{:g}; meshing again at x{:g}\n", what, scale, 0.5 * scale);
   }
-  if (!failure.empty())
-    throw RunError(fmt::format("{} (with each of the {} seeds {}..{}; a smaller facet_size usually helps)", failure,
-                               kMeshAttempts, options.seed, options.seed + kMeshAttempts - 1));
   report.quality = mesh_quality(mesh);
   report.volume_ratio = report.quality.volume / report.voxel_volume;
   report.wall_s = wall_seconds() - t_start;

@@ -40,8 +40,10 @@ struct ImageMeshReport {
   std::size_t protected_polylines = 0;
   unsigned seed = 0;             // the seed of the mesh returned
   unsigned attempts = 0;         // Mesh_3 runs it took (a failed finalize is meshed again with the next seed)
+  double size_scale = 1;         // the sizes used, as a fraction of the options' (halved while the mesh misses the solid)
   double voxel_volume = 0;       // solid voxel count (the box is [0,n] in both models)
   double volume_ratio = 0;       // mesh volume / voxel volume
+  double field_volume = 0;       // volume of the interpolated solid the mesh approximates (thin features: below the voxels')
   double refine_s = 0, perturb_s = 0, exude_s = 0, export_s = 0, wall_s = 0;
 };
 nlohmann::json to_json(const ImageMeshReport& report);
@@ -53,7 +55,8 @@ nlohmann::json to_json(const ImageMeshReport& report);
 /// (clean_solid); the mesh is then finalized (finalize_mesh: snapping, orientation, face-connected
 /// component filter, boundary ids). Deterministic for a given seed. InputError for an image
 /// without solid or invalid options; when the finalized mesh is unusable (a flat tet inside the solid)
-/// the next seeds are tried, and RunError reports a mesh that none of them made usable.
+/// the next seeds are tried, when its volume misses that of the interpolated solid by more than 3 % the sizes are halved (up to
+/// five times, while the tets fit in memory), and RunError reports a mesh that none of these made usable.
 TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, ImageMeshReport* report = nullptr);
 
 /// The CGAL version the mesher was built with (for run metadata).
