@@ -245,7 +245,7 @@ TEST(ImageMesher, SizesTooCoarseForTheSolidAreHalvedUntilTheMeshHoldsIt) {
   // The corners of a thin column lie outside its interpolated surface: 189 of 192 voxels (4^3 samples a voxel).
   EXPECT_NEAR(report.field_volume, 189.0, 1.0);
   // With sizes that fit (and on every rock crop of bench/mesh/mesh_crops.py) the first mesh is kept.
-  o.facet_size = 1.0, o.facet_distance = 0.25, o.cell_size = 1.0;
+  o.facet_size = 0.5, o.facet_distance = 0.125, o.cell_size = 0.5;
   mesh_image(image, o, &report);
   EXPECT_EQ(report.size_scale, 1.0);
 }
