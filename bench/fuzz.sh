@@ -22,9 +22,10 @@ while [ $# -gt 0 ]; do
   esac
 done
 build="$root/build-sanitize"
+# Before the build: gtest's test discovery runs every test binary, so it runs sanitized too.
+export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 [ -f "$build/CMakeCache.txt" ] || cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DDEMFEM_SANITIZE=address,undefined
 cmake --build "$build" -j "${DEMFEM_JOBS:-2}"
-export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 start=$(date +%s)
 DEMFEM_FUZZ_MUTATIONS="$mutations" DEMFEM_FUZZ_SEED="$seed" "$build/tests/fuzz/test_fuzz"
 echo "fuzz: $mutations mutations per format, seed $seed, $(( $(date +%s) - start )) s, address+undefined sanitizers"

@@ -168,7 +168,7 @@ const std::vector<Key>& keys() {
                  [](const DemParameters& p) { return Json(p.compression.stress_rows); }});
     k.push_back({"record_hold",
                  [](DemParameters& p, const toml::node& node) {
-                   const auto v = node.value<bool>();
+                   const auto v = node.value_exact<bool>();
                    if (!v) throw InputError("dem parameter record_hold must be true or false");
                    p.compression.record_hold = *v;
                  },

@@ -45,7 +45,7 @@ void load_fem_table(const std::string& path, Problem& problem, bool& vtu) {
     else if (key == "max_iterations") problem.solver.max_iterations = static_cast<int>(number());
     else if (key == "gamg_agg_nsmooths") problem.solver.gamg_agg_nsmooths = static_cast<int>(number());
     else if (key == "vtu") {
-      const auto v = value.value<bool>();
+      const auto v = value.value_exact<bool>();
       if (!v) throw InputError(where + " must be true or false");
       vtu = *v;
     } else if (key == "strains") {

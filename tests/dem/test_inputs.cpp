@@ -83,6 +83,8 @@ TEST_F(DemInputs, CommandRejectsNanParameterUnknownKeyAndOverlappingWalls) {
   const std::string twice = write("twice.csv", "x,y,z,r\n0.5,0.5,0.5,0.5\n0.5,0.5,1.5,0.5\n0.5,0.5,0.5,0.5\n");
   EXPECT_EQ(demfem_dem(twice + " --strain-to 0.01", message), kExitBadInput);
   EXPECT_NE(message.find("spheres 0 and 2 (input rows, from 0) have the same centre"), std::string::npos) << message;
+  EXPECT_EQ(demfem_dem(spheres + " --strain-to 0.01 --set record_hold=1", message), kExitBadInput);  // a number is no boolean
+  EXPECT_NE(message.find("record_hold must be true or false"), std::string::npos) << message;
   EXPECT_EQ(demfem_dem(spheres + " --strain-to 0.01 --threads 0", message), kExitBadInput);
   EXPECT_NE(message.find("--threads"), std::string::npos) << message;
 }

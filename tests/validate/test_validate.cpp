@@ -224,7 +224,9 @@ TEST(Validate, BadCaseFilesExitWithTwo) {
   // Tables the FEM and the mesher read are checked before the DEM runs: nothing of a model is left behind.
   for (const auto& [table, words] : {std::pair<std::string, std::string>{"[fem]\npoisson_ratio = 0.5\n", "poisson_ratio"},
                                      {"[fem]\ndegree = 3\n", "degree"},
-                                     {"[fem]\ndegree = \"two\"\n", "fem.degree"}}) {
+                                     {"[fem]\ndegree = \"two\"\n", "fem.degree"},
+                                     {"[fem]\nvtu = 1\n", "must be true or false"},
+                                     {"[mesh]\nexude = 1\n", "mesh.exude must be true or false"}}) {
     fs::remove_all(dir / "out");
     bad(geometry + table, words);
     EXPECT_FALSE(fs::exists(dir / "out" / "dem")) << table;

@@ -38,7 +38,7 @@ void load_mesh_options(ImageMeshOptions& options, const std::string& case_path) 
       throw InputError(fmt::format("case {}: mesh.{} must be a number", case_path, key));
     };
     const auto boolean = [&] {
-      if (const auto v = value.value<bool>()) return *v;
+      if (const auto v = value.value_exact<bool>()) return *v;
       throw InputError(fmt::format("case {}: mesh.{} must be true or false", case_path, key));
     };
     if (key == "facet_size") options.facet_size = number();
