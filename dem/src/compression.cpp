@@ -87,9 +87,10 @@ std::vector<std::uint8_t> on_load_path(std::size_t spheres, const std::vector<Bo
   for (const Bond& b : bonds) parent[static_cast<std::size_t>(root(b.pair.i))] = root(b.pair.j);
   for (const Contact& c : neighbours) parent[static_cast<std::size_t>(root(c.pair.i))] = root(c.pair.j);
   std::vector<std::uint8_t> plates(spheres, 0);
-  for (std::size_t k = 0; k < spheres; ++k) plates[static_cast<std::size_t>(root(static_cast<std::int32_t>(k)))] |= touches(k);
+  const auto cluster = [&](std::size_t k) { return static_cast<std::size_t>(root(static_cast<std::int32_t>(k))); };
+  for (std::size_t k = 0; k < spheres; ++k) plates[cluster(k)] |= touches(k);
   std::vector<std::uint8_t> on_path(spheres, 0);
-  for (std::size_t k = 0; k < spheres; ++k) on_path[k] = plates[static_cast<std::size_t>(root(static_cast<std::int32_t>(k)))] == 3;
+  for (std::size_t k = 0; k < spheres; ++k) on_path[k] = plates[cluster(k)] == 3;
   return on_path;
 }
 
@@ -360,6 +361,8 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
 
 CompressionRun::~CompressionRun() = default;
 
+double CompressionRun::plate_reach() const { return request_.params.engine.contact_reference_gap + 1e-9 * height_; }
+
 // Loaded area: the x-y extent of the spheres on a path of bonds or neighbour pairs (the engine's lists: pairs
 // within the contact range and its skin) between the plates, so that spheres nothing ties to the sample (a
 // stray row of a sphere CSV, a loose grain) neither widen the area nor dilute the stress; with periodic sides
@@ -370,14 +373,16 @@ void CompressionRun::set_loaded_area(double bottom, double top) {
     area_ = periodic.length[0] * periodic.length[1];
     return;
   }
-  const double reach = request_.params.engine.contact_reference_gap + 1e-9 * height_;
   std::vector<std::uint8_t> plate(request_.spheres.size(), 0);
   for (const std::int32_t k : bottom_plate_spheres_) plate[static_cast<std::size_t>(k)] |= 1;
   for (const std::int32_t k : top_plate_spheres_) plate[static_cast<std::size_t>(k)] |= 2;
-  const std::vector<std::uint8_t> on_path = on_load_path(request_.spheres.size(), system_->bonds(), system_->contacts(), [&](std::size_t k) {
+  const auto touches = [&](std::size_t k) {
     const Sphere& s = request_.spheres[k];
-    return static_cast<std::uint8_t>(plate[k] | (s.z - s.r - bottom <= reach ? 1 : 0) | (top - (s.z + s.r) <= reach ? 2 : 0));
-  });
+    return static_cast<std::uint8_t>(plate[k] | (s.z - s.r - bottom <= plate_reach() ? 1 : 0) |
+                                     (top - (s.z + s.r) <= plate_reach() ? 2 : 0));
+  };
+  const std::vector<std::uint8_t> on_path =
+      on_load_path(request_.spheres.size(), system_->bonds(), system_->contacts(), touches);
   std::vector<Sphere> loaded;
   for (std::size_t k = 0; k < on_path.size(); ++k)
     if (on_path[k]) loaded.push_back(request_.spheres[k]);
@@ -399,7 +404,6 @@ void CompressionRun::set_loaded_area(double bottom, double top) {
 // walls at z = 0 and z = nz meet the first voxel layer, whose spheres have z - r = 0 exactly, r = k - 0.5).
 void CompressionRun::clamp_plate_spheres(double bottom, double top) {
   if (request_.params.compression.plates != Plates::kClamped) return;
-  const double reach = request_.params.engine.contact_reference_gap + 1e-9 * height_;
   // Under the solid-neck rule a plate holds the spheres whose part of the solid reaches it (the plate faces).
   const bool faces = request_.params.engine.bond_rule == BondRule::kSolidNeck;
   std::vector<std::uint8_t> face_of(request_.spheres.size(), 0);  // bit 0 bottom, bit 1 top, by engine number
@@ -410,8 +414,8 @@ void CompressionRun::clamp_plate_spheres(double bottom, double top) {
   }
   for (std::size_t k = 0; k < request_.spheres.size(); ++k) {
     const Sphere& s = request_.spheres[k];
-    const bool on_bottom = faces ? (face_of[k] & 1) != 0 : s.z - s.r - bottom <= reach;
-    const bool on_top = faces ? (face_of[k] & 2) != 0 : top - (s.z + s.r) <= reach;
+    const bool on_bottom = faces ? (face_of[k] & 1) != 0 : s.z - s.r - bottom <= plate_reach();
+    const bool on_top = faces ? (face_of[k] & 2) != 0 : top - (s.z + s.r) <= plate_reach();
     if (on_bottom && on_top) throw InputError(fmt::format("clamped plates: sphere {} touches both plates", k));
     if (on_bottom) bottom_plate_spheres_.push_back(static_cast<std::int32_t>(k));
     if (on_top) top_plate_spheres_.push_back(static_cast<std::int32_t>(k));
@@ -420,7 +424,7 @@ void CompressionRun::clamp_plate_spheres(double bottom, double top) {
        {std::tuple{&bottom_plate_spheres_, "bottom", bottom}, std::tuple{&top_plate_spheres_, "top", top}}) {
     if (spheres->empty())
       throw InputError(
-          fmt::format("clamped plates: no sphere touches the {} plate z = {} (gap <= {})", name, z, reach));
+          fmt::format("clamped plates: no sphere touches the {} plate z = {} (gap <= {})", name, z, plate_reach()));
     for (std::int32_t k : *spheres) system_->prescribe_velocity(k, {});
   }
 }

@@ -136,6 +136,9 @@ class CompressionRun {
  private:
   void clamp_plate_spheres(double bottom, double top);
   void set_loaded_area(double bottom, double top);
+  /// The largest surface gap at which a sphere touches a plate plane: the contact reference gap g_r, the range
+  /// of the sphere-wall contact, plus 1e-9 x the sample height for round-off.
+  double plate_reach() const;
   double plate_force_z(std::size_t wall, const std::vector<std::int32_t>& plate_spheres) const;
   void classify_new_contacts();
   void record_row();
