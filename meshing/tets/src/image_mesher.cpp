@@ -520,7 +520,8 @@ TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, Ima
         std::cerr << fmt::format("mesh: seed {}: {}; meshing again with seed {}\n", report.seed, failure, report.seed + 1);
       }
     }
-    const double ratio = failure.empty() ? mesh_quality(mesh).volume / report.field_volume : 0.0;
+    if (failure.empty()) report.quality = mesh_quality(mesh);
+    const double ratio = failure.empty() ? report.quality.volume / report.field_volume : 0.0;
     if (failure.empty() && std::abs(ratio - 1.0) <= kVolumeTolerance) break;
     const std::string what =
         failure.empty() ? fmt::format("the mesh holds {:.3f} of the volume inside the solid's surface", ratio) : failure;
@@ -529,7 +530,6 @@ TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, Ima
                                  options.facet_size, options.seed, options.seed + kMeshAttempts - 1));
     std::cerr << fmt::format("mesh: {} at sizes x{:g}; meshing again at x{:g}\n", what, scale, 0.5 * scale);
   }
-  report.quality = mesh_quality(mesh);
   report.volume_ratio = report.quality.volume / report.voxel_volume;
   report.wall_s = wall_seconds() - t_start;
   if (report_out) *report_out = report;
