@@ -36,6 +36,19 @@ find_package(TIFF REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 
+include(GNUInstallDirs)
+
+# demfem_library(target): a module library with its public headers in include/, exported by `cmake --install`
+# in the demfem CMake package (find_package(demfem) gives demfem::<module>, see cmake/demfemConfig.cmake.in).
+function(demfem_library target)
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  string(REPLACE "demfem_" "" module ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${module})
+  install(TARGETS ${target} EXPORT demfemTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endfunction()
+
 # Warnings for our own targets only (the third-party headers are noisy).
 function(demfem_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
@@ -50,6 +63,22 @@ endif()
 add_subdirectory(validation)
 add_subdirectory(apps)
 add_subdirectory(bench)
+
+# The shipped files the programs read, found relative to the programs (common/data_files.hpp): installed in
+# share/demfem, and mirrored in the build tree by links to the sources so a build runs in place.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/demfem)
+foreach(folder scripts cases)
+  file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${folder} ${CMAKE_BINARY_DIR}/share/demfem/${folder} SYMBOLIC)
+endforeach()
+install(DIRECTORY scripts/ DESTINATION ${CMAKE_INSTALL_DATADIR}/demfem/scripts FILES_MATCHING PATTERN "*.py")
+install(DIRECTORY cases/ DESTINATION ${CMAKE_INSTALL_DATADIR}/demfem/cases)
+include(CMakePackageConfigHelpers)
+install(EXPORT demfemTargets NAMESPACE demfem:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/demfem)
+configure_package_config_file(cmake/demfemConfig.cmake.in ${CMAKE_BINARY_DIR}/demfemConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/demfem)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/demfemConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/demfemConfig.cmake ${CMAKE_BINARY_DIR}/demfemConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/demfem)
 
 if(DEMFEM_WITH_TESTS)
   enable_testing()

@@ -10,6 +10,7 @@
 
 #include "demfem/common/cli_checks.hpp"
 #include "demfem/common/cli_exit.hpp"
+#include "demfem/common/data_files.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/fem/mpi.hpp"
@@ -44,7 +45,7 @@ int main(int argc, char** argv) {
   fem::MpiSession mpi(argc, argv);
   return run_guarded("validate", [&]() -> int {
     CLI::App app{"validate " + demfem_version() + ": build the DEM and FEM models of a case, load both, compare them"};
-    std::string which, out, cases_dir = DEMFEM_CASES_DIR;
+    std::string which, out, cases_dir = data_directory("cases");
     validation::ValidateOptions options;
     app.add_option("CASE", which, "fcc, bcc, sandstone (a name in the cases folder), a .toml file, all, or list")->required();
     app.add_option("--out", out, "output folder (default results/CASE)");

@@ -13,7 +13,7 @@ add_library(demfem_fem
   src/cli.cpp
   src/case_table.cpp
 )
-target_include_directories(demfem_fem PUBLIC include)
+demfem_library(demfem_fem)
 # The release library libdeal.ii.so, not the debug libdeal.ii.g.so (fem-meshing.md §0). This is
 # what deal_ii_setup_target(... RELEASE) does, except that its flags (-g -O2 ...) would be PUBLIC
 # and override -O3 in every target linking demfem_fem; here they stay private.

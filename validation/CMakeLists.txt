@@ -2,7 +2,7 @@
 # points; later the DEM-FEM comparison and the `validate` program.
 file(GLOB VALIDATION_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(demfem_validation ${VALIDATION_SOURCES})
-target_include_directories(demfem_validation PUBLIC include)
+demfem_library(demfem_validation)
 target_link_libraries(demfem_validation PUBLIC demfem_meshing PRIVATE PkgConfig::TOMLPP)
 demfem_warnings(demfem_validation)
 

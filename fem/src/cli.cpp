@@ -71,7 +71,7 @@ void add_commands(CLI::App& app, int& exit_code) {
     bool no_vtu = false;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand("fem", "linear-elastic FEM (deal.II + PETSc, MPI) of a mesh or an image");
+  CLI::App* cmd = app.add_subcommand("fem", kFemCommandSummary);
   cmd->add_option("INPUT", args->input, "gmsh mesh (.msh) or voxel image (cleaned and meshed with the case's [mesh])")->required();
   cmd->add_option("--case", args->case_path, "case file: [fem] (degree, boundary, youngs_modulus, poisson_ratio, strains, ...), [points], [mesh]");
   cmd->add_option("--strains", args->strains, "strain levels, positive in compression (default: case, else 0.01)")->delimiter(',');

@@ -10,6 +10,7 @@
 
 #include "demfem/common/error.hpp"
 #include "demfem/common/cli_checks.hpp"
+#include "demfem/common/data_files.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/meshing/generators.hpp"
@@ -192,11 +193,7 @@ void add_sweep(CLI::App& app, int& exit_code) {
                            {"mc_samples", args->spec.fidelity.mc_samples}, {"seed", args->spec.fidelity.seed},
                            {"wall_s", wall_seconds() - t0},     {"run", run_info()}};
     write_json(args->out_dir + "/sweep.json", info);
-    if (!args->no_plots) {
-      const std::string command =
-          fmt::format("/usr/bin/python3 '{}/plot_sweep.py' '{}' '{}'", DEMFEM_SCRIPTS_DIR, csv, args->out_dir);
-      if (std::system(command.c_str()) != 0) throw RunError("plotting failed: " + command);
-    }
+    if (!args->no_plots) draw_plot("plot_sweep.py", {csv, args->out_dir});
     std::cout << "sweep written to " << args->out_dir << "\n";
     exit_code = kExitOk;
   });

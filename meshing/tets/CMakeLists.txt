@@ -10,7 +10,7 @@ add_library(demfem_tets
   src/image_mesher.cpp
   src/tets_cli.cpp
 )
-target_include_directories(demfem_tets PUBLIC include)
+demfem_library(demfem_tets)
 target_link_libraries(demfem_tets PUBLIC demfem_meshing demfem_common PRIVATE CGAL::CGAL gmsh CLI11::CLI11 PkgConfig::TOMLPP fmt::fmt
                                                                            ${OpenMP_CXX_LIBRARIES})
 # OpenMP for the self-contact search only: the flag on the whole target would recompile the CGAL

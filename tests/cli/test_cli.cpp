@@ -64,6 +64,15 @@ TEST(Cli, HelpOnEveryCommand) {
   EXPECT_EQ(run("").status, 2);
 }
 
+// Issue 15 item 4: the front holds the image, sphere and DEM commands only; mesh and fem run in demfem-fem.
+TEST(Cli, TheFrontLoadsNeitherDealIINorPetscNorCgal) {
+  const Result r = demfem::testing::run_command("ldd " + std::string(DEMFEM_BINARY));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("libc.so"), std::string::npos) << r.output;
+  for (const char* library : {"libdeal", "petsc", "libmpi", "CGAL", "libgmp", "libtbb"})
+    EXPECT_EQ(r.output.find(library), std::string::npos) << library << " in\n" << r.output;
+}
+
 TEST(Cli, SpheresOnTheSandstoneCase) {
   const fs::path dir = scratch();
   const Result r = run("spheres " + berea() + " --dims 100 100 100 --clean --eps 0.9 --rmax 4.5 --rmin 1 --mc-samples 200000 --seed 7 --out " +
@@ -183,4 +192,26 @@ TEST(Cli, SweepWritesLongCsvAndThePlotsDrawnFromIt) {
                           "fig09_spheres_vs_eps_rmin1.png", "fig10_smallest_vs_eps.png", "fig15_volume_loss.png"})
     EXPECT_GT(fs::file_size(dir / png), 1000u) << png;
   EXPECT_TRUE(fs::exists(dir / "sweep.json"));
+}
+
+// Issue 15 item 5: a program finds its scripts in share/demfem beside its own folder, and a figure that cannot
+// be drawn is a warning on a run whose results are written. A copy of demfem in a prefix of its own whose
+// plot script fails shows both.
+TEST(Cli, AFigureThatCannotBeDrawnIsAWarning) {
+  const fs::path prefix = scratch() / "prefix";
+  fs::remove_all(prefix);
+  fs::create_directories(prefix / "bin");
+  fs::create_directories(prefix / "share/demfem/scripts");
+  fs::copy_file(DEMFEM_BINARY, prefix / "bin/demfem");
+  std::ofstream(prefix / "share/demfem/scripts/plot_sweep.py") << "import sys\nsys.exit('no figures today')\n";
+  const fs::path dir = scratch() / "sweep_without_figures";
+  fs::remove_all(dir);
+  const Result r = demfem::testing::run_command((prefix / "bin/demfem").string() + " sweep-spheres " + berea() +
+                                                " --dims 100 100 100 --crop 0 0 0 30 30 30 --eps 1 --rmax 100 --rmin 0 --mc-samples 1000 --out " +
+                                                dir.string() + " 2>&1");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("no figures today"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("warning: the figures were not drawn"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "sweep.csv"));
+  EXPECT_FALSE(fs::exists(dir / "fig05_spheres_vs_eps.png"));
 }

@@ -41,6 +41,19 @@ class Commands : public ::testing::Test {
   std::filesystem::path dir_;
 };
 
+// The demfem front hands mesh and fem to demfem-fem whole: their help, their errors and their exit status.
+TEST_F(Commands, MeshAndFemAreHandedToTheFemProgram) {
+  for (const char* command : {"mesh", "fem"}) {
+    const auto help = demfem::testing::run_command(std::string(DEMFEM_BINARY) + " " + command + " --help");
+    EXPECT_EQ(help.status, 0) << help.output;
+    EXPECT_NE(help.output.find("--out"), std::string::npos) << help.output;
+  }
+  const auto missing = demfem::testing::run_command(std::string(DEMFEM_BINARY) + " fem " + path("no_such.msh") + " --out " + path("f"));
+  EXPECT_EQ(missing.status, 2) << missing.output;
+  EXPECT_NE(missing.output.find("no_such.msh"), std::string::npos) << missing.output;
+  EXPECT_FALSE(std::filesystem::exists(path("f/fem.json")));
+}
+
 TEST_F(Commands, MeshThenFem) {
   ASSERT_EQ(run(fmt::format("mesh {} --dims 12 12 12 --facet-size 2 --facet-distance 0.35 --cell-size 2.6 --out {} --vtu {} --stats {}",
                             path("sample.raw"), path("mesh.msh"), path("mesh.vtu"), path("mesh.json"))),

@@ -2,5 +2,4 @@
 add_library(demfem_validate_pipeline pipeline.cpp stages.cpp sweep.cpp crops.cpp)
 target_include_directories(demfem_validate_pipeline PUBLIC .)
 target_link_libraries(demfem_validate_pipeline PUBLIC demfem_validation PRIVATE demfem_dem demfem_fem demfem_tets OpenMP::OpenMP_CXX)
-target_compile_definitions(demfem_validate_pipeline PRIVATE DEMFEM_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts")
 demfem_warnings(demfem_validate_pipeline)

@@ -170,6 +170,7 @@ int validate_crops(const ValidateOptions& options) {
     crop.overrides.push_back(fmt::format("name=\"{}_{}\"", c.name, run.id));
     crop.overrides.push_back(fmt::format("geometry.crop=[{},{},{},{},{},{}]", run.origin[0], run.origin[1], run.origin[2], spec.size,
                                          spec.size, spec.size));
+    if (!spec.frames) crop.overrides.push_back("fem.vtu=false");
     // The case's points keep their fractional place in the box.
     for (const ControlPoint& p : c.points)
       crop.overrides.push_back(fmt::format("points.{}=[{},{},{}]", p.id, p.xyz[0] / dims[0] * spec.size, p.xyz[1] / dims[1] * spec.size,

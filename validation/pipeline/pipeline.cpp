@@ -16,6 +16,7 @@
 #include <omp.h>
 #endif
 
+#include "demfem/common/data_files.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/fem/mpi.hpp"
@@ -290,8 +291,7 @@ int validate_case(const ValidateOptions& options) {
   run["stage_wall_s"] = stage_s;
   write_json(out + "/run.json", run);
 
-  const std::string plot = fmt::format("/usr/bin/python3 '{}/plot_validation.py' '{}'", DEMFEM_SCRIPTS_DIR, out);
-  if (std::system(plot.c_str()) != 0) throw RunError("plotting failed: " + plot);
+  draw_plot("plot_validation.py", {out});
 
   std::cout << fmt::format("\n{}: DEM {} spheres, {} steps | FEM {} cells, {} DoFs (P{})\n", c.name, dem.spheres,
                            dem.summary["steps"].get<long long>(), fem.result.cells, fem.result.dofs, fem.result.degree);

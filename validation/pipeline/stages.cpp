@@ -44,9 +44,15 @@ std::vector<std::array<double, 3>> section_samples(const meshing::VoxelImage& so
   return out;
 }
 
+constexpr double kValidationRelativeTolerance = 1e-6;
+
 /// The FEM problem of the case: its [fem] table, the case's loading and strains, `degree` when above 0.
 fem::Problem fem_problem(const Case& c, const std::string& resolved_case, int degree, bool& vtu) {
   fem::Problem problem;
+  // The comparison reads displacements to a thousandth of its tolerance at best, so the CG stops at a relative
+  // residual of 1e-6 (fem.relative_tolerance overrides): on a 100^3 Berea crop (383k P2 DoFs) the control-point
+  // displacements moved by 2e-6 relative against 1e-8, and CG took 77 iterations instead of 113.
+  problem.solver.relative_tolerance = kValidationRelativeTolerance;
   fem::load_fem_table(resolved_case, problem, vtu);
   if (degree > 0) problem.degree = degree;
   problem.loading = fem::loading_from_name(c.loading.boundary);

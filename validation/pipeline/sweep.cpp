@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "demfem/common/data_files.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/fem/mpi.hpp"
@@ -178,8 +179,7 @@ int validate_sweep(const ValidateOptions& options) {
   summary["run"] = run;
   write_json(out + "/sweep.json", summary);
 
-  const std::string plot = fmt::format("/usr/bin/python3 '{}/plot_pareto.py' '{}'", DEMFEM_SCRIPTS_DIR, out);
-  if (std::system(plot.c_str()) != 0) throw RunError("plotting failed: " + plot);
+  draw_plot("plot_pareto.py", {out});
 
   std::cout << fmt::format("\n{} sweep against the reference {} ({} DoFs):\n", c.name, rows[reference].label, rows[reference].size);
   std::cout << fmt::format("{:>5} {:<30} {:>10} {:>9} {:>11}\n", "model", "variant", "size", "wall s", "rel RMS u_z");

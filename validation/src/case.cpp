@@ -49,6 +49,12 @@ class TableReader {
     if (auto v = node->value<std::string>()) return *v;
     throw InputError(fmt::format("{} must be a string", name(key)));
   }
+  bool boolean(const std::string& key, bool fallback) {
+    const toml::node* node = find(key);
+    if (!node) return fallback;
+    if (!node->is_boolean()) throw InputError(name(key) + " must be true or false");
+    return node->as_boolean()->get();
+  }
   std::vector<double> numbers(const std::string& key) {
     const toml::node* node = find(key);
     if (!node) return {};
@@ -153,9 +159,7 @@ meshing::SphereModelParams read_spheres(const toml::table& table, const std::str
   if (automatic) {  // the case's own [spheres]: auto unless a model is given
     const bool given = r.find("eps") || r.find("r_max") || r.find("r_min");
     if (r.find("auto")) {
-      const toml::node* node = r.find("auto");
-      if (!node->is_boolean()) throw InputError(r.name("auto") + " must be true or false");
-      const bool v = node->as_boolean()->get();
+      const bool v = r.boolean("auto", true);
       if (v && given) throw InputError(r.name("auto") + " = true picks eps, r_max and r_min itself: remove them, or set auto = false");
       automatic->enabled = v;
     } else {
@@ -213,6 +217,7 @@ CropsSpec read_crops(const toml::table* table) {
   crops.count = int(std::min<std::int64_t>(whole_number(r, "count", crops.count, 1), 100000));
   crops.size = int(std::min<std::int64_t>(whole_number(r, "size", crops.size, 8), 100000));
   crops.seed = std::uint64_t(whole_number(r, "seed", std::int64_t(crops.seed), 0));
+  crops.frames = r.boolean("frames", crops.frames);
   r.reject_unknown();
   return crops;
 }

@@ -68,7 +68,7 @@ void add_tets_commands(CLI::App& app, int& exit_code) {
     bool msh_ascii = false;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand("mesh", "clean the solid and mesh it with CGAL Mesh_3 (tetrahedra, flat box faces)");
+  CLI::App* cmd = app.add_subcommand("mesh", kMeshCommandSummary);
   add_image_options(cmd, args->image);
   cmd->add_option("--case", args->case_path, "case file whose [mesh] table sets the defaults below");
   cmd->add_option("--out", args->out, "gmsh mesh (.msh)")->required();

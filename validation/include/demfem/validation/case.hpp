@@ -89,6 +89,7 @@ struct CropsSpec {
   int count = 8;
   int size = 100;
   std::uint64_t seed = 1;
+  bool frames = false;      // each crop's ParaView frames (the FEM's .vtu series is a third of a 100^3 crop's FEM time)
   bool from_table = false;  // the case has a [crops] table (else these defaults, which the run says it uses)
 };
 
