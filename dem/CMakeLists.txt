@@ -6,7 +6,7 @@ demfem_library(demfem_dem)
 target_link_libraries(demfem_dem PUBLIC demfem_common Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE CLI11::CLI11 PkgConfig::TOMLPP)
 demfem_warnings(demfem_dem)
 
-# The force pass runs the contact laws on SIMD packs (dem/src/system.cpp): build the engine for the widest
+# The force pass runs the contact laws on SIMD packs (dem/src/force_pass.cpp): build the engine for the widest
 # vectors of the machine it is built on, and let multiply-adds contract into FMA instructions (the packed pass
 # is bound by its floating-point work; FMA makes it about 8 % faster). Results do not depend on the thread
 # count or the pack width (AVX2 and AVX-512 builds give the same bits); a machine without FMA rounds the

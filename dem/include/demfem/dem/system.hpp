@@ -235,7 +235,7 @@ struct BondBreak {
 };
 
 /// Force and torque one interaction exerts on its piece 2 in the last step, kept when piece 2 lies too far
-/// from piece 1 in the sphere order to receive it directly (system.cpp, deliver_pack).
+/// from piece 1 in the sphere order to receive it directly (force_pass.cpp, deliver_pack).
 struct PieceLoad {
   Vec3 force;
   Vec3 torque;
@@ -272,7 +272,7 @@ struct InteractionCounts {
 /// A renumbering of the spheres that keeps touching spheres close in index: order[k] is the input row of the
 /// k-th sphere, sorted by the z, y and x cells of a grid of one largest diameter (input order within a cell).
 /// The force pass adds an interaction's shares straight into both spheres only when they are close in index
-/// (system.cpp, deliver_pack), so a model in another order (the sphere model lists its spheres by radius) runs
+/// (force_pass.cpp, deliver_pack), so a model in another order (the sphere model lists its spheres by radius) runs
 /// slower, not differently. The identity when a sphere is invalid, so that DemSystem names its input row.
 std::vector<std::int32_t> spatial_order(const std::vector<Sphere>& spheres);
 
@@ -347,6 +347,10 @@ class DemSystem {
   void load_checkpoint(std::istream& in);
 
  private:
+  /// Below this many spheres the step runs on one thread: a parallel region costs more than it saves, and on
+  /// a loaded machine waiting for a descheduled thread can cost milliseconds.
+  static constexpr std::int64_t kParallelThreshold = 4096;
+
   /// A bond on the pair as it is now (force-free reference state, DESIGN.md §4) with contact area radius a,
   /// acting at `centroid` when given (else at the middle of the gap on the line of centres).
   Bond initial_bond(const PairKey& key, double area_radius, const Vec3* centroid = nullptr) const;
@@ -365,7 +369,7 @@ class DemSystem {
     load_sums_[k] = LoadSum{};
     sphere_state_.set(k, particles_);
   }
-  /// Pass-1 force work on the interactions lo .. hi - 1 that fall in the pack starting at `first` (system.cpp).
+  /// Pass-1 force work on the interactions lo .. hi - 1 that fall in the pack starting at `first` (force_pass.cpp).
   template <bool kOffsetContacts>
   void bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt,
                  const BondStrength& strength);

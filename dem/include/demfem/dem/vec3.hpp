@@ -3,7 +3,7 @@
 //
 // The number type T is `double` everywhere but in the engine's force pass, which runs the same laws on a
 // SIMD pack of interactions (T = std::experimental::native_simd<double>, one interaction per lane; see
-// dem/src/system.cpp). Laws are therefore written once, as templates over T, with `select` in place of
+// dem/src/force_pass.cpp). Laws are therefore written once, as templates over T, with `select` in place of
 // branches. Vec3 = Vec3T<double> is a plain aggregate, so arrays of it are contiguous and trivially
 // copyable (checkpoints write them as raw bytes).
 #include <algorithm>
