@@ -363,188 +363,241 @@ Loading loading_from_name(const std::string& name) {
   throw InputError(fmt::format("fem: unknown boundary condition '{}' (roller or clamped)", name));
 }
 
-Result solve(const TetMesh& mesh, const Problem& problem) {
-  check_problem(problem);
-  const double t_start = wall_seconds(), cpu_start = cpu_seconds();
-  const MPI_Comm comm = MPI_COMM_WORLD;
-  Result result;
-  result.degree = problem.degree;
-  result.loading = problem.loading;
-  result.material = problem.material;
-  result.strains = problem.strains;
-  result.ranks = Utilities::MPI::n_mpi_processes(comm);
-  result.cells = mesh.tets.size();
-  result.vertices = mesh.vertices.size();
-  result.height = mesh.box.extent(2);
-  result.area = mesh.box.extent(0) * mesh.box.extent(1);
-  result.box = mesh.box;
-  if (!(result.height > 0 && result.area > 0)) throw InputError("fem: the mesh box is empty");
-  double t = wall_seconds();
-  const auto stage = [&](const char* name) {
-    const double now = wall_seconds();
-    result.stage_seconds[name] = now - t;
-    t = now;
-  };
+namespace {
 
-  // Singular-system check before any solve.
-  const ComponentSupport support = component_support(mesh);
-  result.components = support.count;
-  for (std::size_t c = 0; c < support.count; ++c)
-    if (!support.bottom[c] && !support.top[c])
-      throw RunError(fmt::format("fem: singular system: a face-connected component of {} tets touches neither loaded plane "
-                                 "(clean the solid first: it is not held by either plate)",
-                                 support.tets[c]));
-  const std::vector<Pin> pins = problem.loading == Loading::roller_roller ? choose_pins(mesh, support) : std::vector<Pin>{};
-  for (const Pin& pin : pins) result.pins.push_back({mesh.vertices[pin.vertex], pin.fix_x, true});
-  stage("components_pins_s");
+/// One solve in the shape of deal.II's step-8: the mesh and the problem in, `run()` out. Each stage is a method,
+/// timed into result_.stage_seconds; every rank holds the mesh and builds its own part of the triangulation.
+class ElasticityProblem {
+ public:
+  ElasticityProblem(const TetMesh& mesh, const Problem& problem)
+      : mesh_(mesh),
+        problem_(checked(problem)),  // before the finite element of its degree is made
+        comm_(MPI_COMM_WORLD),
+        tria_(comm_),
+        fe_(FE_SimplexP<3>(static_cast<unsigned>(problem.degree)), 3),
+        mapping_(FE_SimplexP<3>(1)),
+        // The stiffness integrand has degree 2(p-1): one point is exact for P1, QGaussSimplex(2)
+        // (exact to degree 3) for P2. Fewer points than fem-meshing.md's p+1 with the same matrix.
+        quadrature_(static_cast<unsigned>(problem.degree)),
+        dof_(tria_),
+        lame_(internal::lame(problem.material)) {}
+
+  Result run() {
+    const double t_start = wall_seconds(), cpu_start = cpu_seconds();
+    stage_start_ = t_start;
+    describe_problem();
+    check_supports();
+    make_grid();
+    setup_system();
+    assemble_system();
+    solve();
+    compute_reaction();
+    evaluate_points();
+    output_results();
+    result_.wall_s = wall_seconds() - t_start;
+    result_.cpu_s = cpu_seconds() - cpu_start;
+    return std::move(result_);
+  }
+
+ private:
+  static const Problem& checked(const Problem& problem) {
+    check_problem(problem);
+    return problem;
+  }
+
+  void stage(const char* name) {
+    const double now = wall_seconds();
+    result_.stage_seconds[name] = now - stage_start_;
+    stage_start_ = now;
+  }
+
+  void describe_problem() {
+    result_.degree = problem_.degree;
+    result_.loading = problem_.loading;
+    result_.material = problem_.material;
+    result_.strains = problem_.strains;
+    result_.ranks = Utilities::MPI::n_mpi_processes(comm_);
+    result_.cells = mesh_.tets.size();
+    result_.vertices = mesh_.vertices.size();
+    result_.height = mesh_.box.extent(2);
+    result_.area = mesh_.box.extent(0) * mesh_.box.extent(1);
+    result_.box = mesh_.box;
+    if (!(result_.height > 0 && result_.area > 0)) throw InputError("fem: the mesh box is empty");
+    // Boundary conditions at the reference strain (the largest in magnitude); the other strain
+    // levels are exact multiples of this solution.
+    reference_strain_ = *std::max_element(problem_.strains.begin(), problem_.strains.end(),
+                                          [](double a, double b) { return std::abs(a) < std::abs(b); });
+  }
+
+  /// Singular-system check before any solve, and the pins of the roller plates.
+  void check_supports() {
+    support_ = component_support(mesh_);
+    result_.components = support_.count;
+    for (std::size_t c = 0; c < support_.count; ++c)
+      if (!support_.bottom[c] && !support_.top[c])
+        throw RunError(fmt::format("fem: singular system: a face-connected component of {} tets touches neither loaded plane "
+                                   "(clean the solid first: it is not held by either plate)",
+                                   support_.tets[c]));
+    if (problem_.loading == Loading::roller_roller) pins_ = choose_pins(mesh_, support_);
+    for (const Pin& pin : pins_) result_.pins.push_back({mesh_.vertices[pin.vertex], pin.fix_x, true});
+    stage("components_pins_s");
+  }
 
   // Fully distributed: each rank builds only its part (plus ghosts) straight from the mesh that
   // every rank holds. A parallel::shared triangulation (the whole mesh on every rank, then METIS)
   // took 66 s at 1.2M tets on 2 ranks of the loaded machine, this 17 s in the same conditions.
-  parallel::fullydistributed::Triangulation<3> tria(comm);
-  const std::vector<std::size_t> global_vertex = internal::build_triangulation(mesh, tria);
-  // deal.II 9.4 accepts inverted tets silently (fem-meshing.md §2); checked on all ranks together.
-  unsigned inverted = 0;
-  for (const auto& cell : tria.active_cell_iterators())
-    if (cell->is_locally_owned() && !(cell->measure() > 0)) ++inverted;
-  if (Utilities::MPI::sum(inverted, comm) > 0) throw RunError("fem: the mesh has cells of non-positive volume (inverted tetrahedra)");
-  stage("triangulation_s");
+  void make_grid() {
+    global_vertex_ = internal::build_triangulation(mesh_, tria_);
+    // deal.II 9.4 accepts inverted tets silently (fem-meshing.md §2); checked on all ranks together.
+    unsigned inverted = 0;
+    for (const auto& cell : tria_.active_cell_iterators())
+      if (cell->is_locally_owned() && !(cell->measure() > 0)) ++inverted;
+    if (Utilities::MPI::sum(inverted, comm_) > 0) throw RunError("fem: the mesh has cells of non-positive volume (inverted tetrahedra)");
+    stage("triangulation_s");
+  }
 
-  const FESystem<3> fe(FE_SimplexP<3>(static_cast<unsigned>(problem.degree)), 3);
-  const MappingFE<3> mapping(FE_SimplexP<3>(1));
-  // The stiffness integrand has degree 2(p-1): one point is exact for P1, QGaussSimplex(2)
-  // (exact to degree 3) for P2. Fewer points than fem-meshing.md's p+1 with the same matrix.
-  const QGaussSimplex<3> quadrature(static_cast<unsigned>(problem.degree));
-  DoFHandler<3> dof(tria);
-  dof.distribute_dofs(fe);  // no renumbering: keeps the node-blocked order GAMG's block size needs
-  result.dofs = dof.n_dofs();
-  const IndexSet owned = dof.locally_owned_dofs();
-  IndexSet relevant;
-  DoFTools::extract_locally_relevant_dofs(dof, relevant);
-  {
-    int blocked = owned.is_contiguous() && owned.n_elements() % 3 == 0;
-    std::vector<types::global_dof_index> dofs(fe.n_dofs_per_cell());
-    for (const auto& cell : dof.active_cell_iterators()) {
+  void setup_system() {
+    dof_.distribute_dofs(fe_);  // no renumbering: keeps the node-blocked order GAMG's block size needs
+    result_.dofs = dof_.n_dofs();
+    owned_ = dof_.locally_owned_dofs();
+    DoFTools::extract_locally_relevant_dofs(dof_, relevant_);
+    require_node_blocked_dofs();
+    make_constraints();
+    stage("dofs_constraints_s");
+
+    DynamicSparsityPattern dsp(relevant_);
+    DoFTools::make_sparsity_pattern(dof_, dsp, constraints_, false);
+    SparsityTools::distribute_sparsity_pattern(dsp, owned_, comm_, relevant_);
+    matrix_.reinit(owned_, owned_, dsp, comm_);
+    rhs_.reinit(owned_, comm_);
+    solution_.reinit(owned_, comm_);
+    stage("sparsity_s");
+  }
+
+  void require_node_blocked_dofs() const {
+    int blocked = owned_.is_contiguous() && owned_.n_elements() % 3 == 0;
+    std::vector<types::global_dof_index> dofs(fe_.n_dofs_per_cell());
+    for (const auto& cell : dof_.active_cell_iterators()) {
       if (!cell->is_locally_owned()) continue;
       cell->get_dof_indices(dofs);
-      for (unsigned i = 0; i < dofs.size(); ++i) blocked = blocked && dofs[i] % 3 == fe.system_to_component_index(i).first;
+      for (unsigned i = 0; i < dofs.size(); ++i) blocked = blocked && dofs[i] % 3 == fe_.system_to_component_index(i).first;
     }
-    if (Utilities::MPI::min(blocked, comm) == 0)
+    if (Utilities::MPI::min(blocked, comm_) == 0)
       throw RunError("fem: DoF numbering is not in contiguous node blocks (dof % 3 == component); GAMG's block size 3 would be wrong");
   }
 
-  // Boundary conditions at the reference strain (the largest in magnitude); the other strain
-  // levels are exact multiples of this solution.
-  const double reference_strain =
-      *std::max_element(problem.strains.begin(), problem.strains.end(), [](double a, double b) { return std::abs(a) < std::abs(b); });
-  const double top_displacement = -reference_strain * result.height;
-  AffineConstraints<double> constraints;
-  constraints.reinit(relevant);
-  const FEValuesExtractors::Scalar uz(2);
-  if (problem.loading == Loading::roller_roller) {
-    VectorTools::interpolate_boundary_values(mapping, dof, meshing::kBoundaryBottom, Functions::ZeroFunction<3>(3), constraints,
-                                             fe.component_mask(uz));
-    VectorTools::interpolate_boundary_values(mapping, dof, meshing::kBoundaryTop,
-                                             Functions::ConstantFunction<3>(std::vector<double>{0, 0, top_displacement}),
-                                             constraints, fe.component_mask(uz));
-    std::vector<char> pin_x(mesh.vertices.size(), 0), pin_y(mesh.vertices.size(), 0);
-    for (const Pin& pin : pins) {
-      pin_y[pin.vertex] = 1;
-      if (pin.fix_x) pin_x[pin.vertex] = 1;
-    }
-    for (const auto& cell : dof.active_cell_iterators()) {
-      if (!cell->is_locally_owned() && !cell->is_ghost()) continue;
-      for (const unsigned v : cell->vertex_indices()) {
-        const std::size_t index = global_vertex[cell->vertex_index(v)];
-        for (unsigned component = 0; component < 2; ++component) {
-          if (!(component == 0 ? pin_x[index] : pin_y[index])) continue;
-          const auto d = cell->vertex_dof_index(v, component);
-          if (!constraints.is_constrained(d)) constraints.add_line(d);
+  void make_constraints() {
+    const double top_displacement = -reference_strain_ * result_.height;
+    constraints_.reinit(relevant_);
+    const FEValuesExtractors::Scalar uz(2);
+    if (problem_.loading == Loading::roller_roller) {
+      VectorTools::interpolate_boundary_values(mapping_, dof_, meshing::kBoundaryBottom, Functions::ZeroFunction<3>(3), constraints_,
+                                               fe_.component_mask(uz));
+      VectorTools::interpolate_boundary_values(mapping_, dof_, meshing::kBoundaryTop,
+                                               Functions::ConstantFunction<3>(std::vector<double>{0, 0, top_displacement}),
+                                               constraints_, fe_.component_mask(uz));
+      std::vector<char> pin_x(mesh_.vertices.size(), 0), pin_y(mesh_.vertices.size(), 0);
+      for (const Pin& pin : pins_) {
+        pin_y[pin.vertex] = 1;
+        if (pin.fix_x) pin_x[pin.vertex] = 1;
+      }
+      for (const auto& cell : dof_.active_cell_iterators()) {
+        if (!cell->is_locally_owned() && !cell->is_ghost()) continue;
+        for (const unsigned v : cell->vertex_indices()) {
+          const std::size_t index = global_vertex_[cell->vertex_index(v)];
+          for (unsigned component = 0; component < 2; ++component) {
+            if (!(component == 0 ? pin_x[index] : pin_y[index])) continue;
+            const auto d = cell->vertex_dof_index(v, component);
+            if (!constraints_.is_constrained(d)) constraints_.add_line(d);
+          }
         }
       }
+    } else {
+      VectorTools::interpolate_boundary_values(mapping_, dof_, meshing::kBoundaryBottom, Functions::ZeroFunction<3>(3), constraints_);
+      VectorTools::interpolate_boundary_values(mapping_, dof_, meshing::kBoundaryTop,
+                                               Functions::ConstantFunction<3>(std::vector<double>{0, 0, top_displacement}),
+                                               constraints_);
     }
-  } else {
-    VectorTools::interpolate_boundary_values(mapping, dof, meshing::kBoundaryBottom, Functions::ZeroFunction<3>(3), constraints);
-    VectorTools::interpolate_boundary_values(mapping, dof, meshing::kBoundaryTop,
-                                             Functions::ConstantFunction<3>(std::vector<double>{0, 0, top_displacement}),
-                                             constraints);
+    constraints_.close();
   }
-  constraints.close();
-  stage("dofs_constraints_s");
 
-  DynamicSparsityPattern dsp(relevant);
-  DoFTools::make_sparsity_pattern(dof, dsp, constraints, false);
-  SparsityTools::distribute_sparsity_pattern(dsp, owned, comm, relevant);
-  PETScWrappers::MPI::SparseMatrix matrix;
-  matrix.reinit(owned, owned, dsp, comm);
-  PETScWrappers::MPI::Vector rhs(owned, comm), solution(owned, comm);
-  stage("sparsity_s");
-
-  const internal::Lame lame = internal::lame(problem.material);
-  FEValues<3> fe_values(mapping, fe, quadrature, update_gradients | update_JxW_values);
-  FullMatrix<double> K(fe.n_dofs_per_cell(), fe.n_dofs_per_cell());
-  Vector<double> f(fe.n_dofs_per_cell());
-  std::vector<types::global_dof_index> dofs(fe.n_dofs_per_cell());
-  for (const auto& cell : dof.active_cell_iterators()) {
-    if (!cell->is_locally_owned()) continue;
-    fe_values.reinit(cell);
-    cell_stiffness(fe_values, lame, K);
-    f = 0;
-    cell->get_dof_indices(dofs);
-    constraints.distribute_local_to_global(K, f, dofs, matrix, rhs);  // also moves the prescribed values to the rhs
+  void assemble_system() {
+    FEValues<3> fe_values(mapping_, fe_, quadrature_, update_gradients | update_JxW_values);
+    FullMatrix<double> K(fe_.n_dofs_per_cell(), fe_.n_dofs_per_cell());
+    Vector<double> f(fe_.n_dofs_per_cell());
+    std::vector<types::global_dof_index> dofs(fe_.n_dofs_per_cell());
+    for (const auto& cell : dof_.active_cell_iterators()) {
+      if (!cell->is_locally_owned()) continue;
+      fe_values.reinit(cell);
+      cell_stiffness(fe_values, lame_, K);
+      f = 0;
+      cell->get_dof_indices(dofs);
+      constraints_.distribute_local_to_global(K, f, dofs, matrix_, rhs_);  // also moves the prescribed values to the rhs
+    }
+    matrix_.compress(VectorOperation::add);
+    rhs_.compress(VectorOperation::add);
+    stage("assembly_s");
   }
-  matrix.compress(VectorOperation::add);
-  rhs.compress(VectorOperation::add);
-  stage("assembly_s");
 
-  // Node coordinates of the owned DoFs, interleaved like the DoFs, for the rigid-body modes
-  // (from the support points of each owned cell; faster than a std::map of all DoFs).
-  std::vector<double> owned_coordinates(owned.n_elements());
-  {
-    const types::global_dof_index first = *owned.begin();
-    FEValues<3> at_support(mapping, fe, Quadrature<3>(fe.get_unit_support_points()), update_quadrature_points);
-    for (const auto& cell : dof.active_cell_iterators()) {
+  /// Node coordinates of the owned DoFs, interleaved like the DoFs, for the rigid-body modes
+  /// (from the support points of each owned cell; faster than a std::map of all DoFs).
+  std::vector<double> owned_coordinates() const {
+    std::vector<double> coordinates(owned_.n_elements());
+    const types::global_dof_index first = *owned_.begin();
+    std::vector<types::global_dof_index> dofs(fe_.n_dofs_per_cell());
+    FEValues<3> at_support(mapping_, fe_, Quadrature<3>(fe_.get_unit_support_points()), update_quadrature_points);
+    for (const auto& cell : dof_.active_cell_iterators()) {
       if (!cell->is_locally_owned()) continue;
       at_support.reinit(cell);
       cell->get_dof_indices(dofs);
       for (unsigned i = 0; i < dofs.size(); ++i)
-        if (owned.is_element(dofs[i])) owned_coordinates[dofs[i] - first] = at_support.quadrature_point(i)[static_cast<unsigned>(dofs[i] % 3)];
+        if (owned_.is_element(dofs[i])) coordinates[dofs[i] - first] = at_support.quadrature_point(i)[static_cast<unsigned>(dofs[i] % 3)];
     }
+    return coordinates;
   }
-  const KspResult ksp = solve_with_petsc(matrix, rhs, solution, owned_coordinates, problem, comm);
-  result.iterations = ksp.iterations;
-  result.relative_residual = ksp.relative_residual;
-  result.stage_seconds["solve_amg_setup_s"] = ksp.setup_s;
-  result.stage_seconds["solve_cg_s"] = ksp.solve_s;
-  constraints.distribute(solution);
-  if (problem.loading == Loading::roller_roller)
-    // x u_y has degree p + 1: QGaussSimplex(p + 1) integrates it exactly.
-    remove_in_plane_rigid_motion(dof, mapping, QGaussSimplex<3>(static_cast<unsigned>(problem.degree) + 1), support, owned,
-                                 relevant, solution, comm);
-  PETScWrappers::MPI::Vector displacement(owned, relevant, comm);
-  displacement = solution;
-  stage("solve_s");
+
+  void solve() {
+    const KspResult ksp = solve_with_petsc(matrix_, rhs_, solution_, owned_coordinates(), problem_, comm_);
+    result_.iterations = ksp.iterations;
+    result_.relative_residual = ksp.relative_residual;
+    result_.stage_seconds["solve_amg_setup_s"] = ksp.setup_s;
+    result_.stage_seconds["solve_cg_s"] = ksp.solve_s;
+    constraints_.distribute(solution_);
+    if (problem_.loading == Loading::roller_roller)
+      // x u_y has degree p + 1: QGaussSimplex(p + 1) integrates it exactly.
+      remove_in_plane_rigid_motion(dof_, mapping_, QGaussSimplex<3>(static_cast<unsigned>(problem_.degree) + 1), support_, owned_,
+                                   relevant_, solution_, comm_);
+    displacement_.reinit(owned_, relevant_, comm_);
+    displacement_ = solution_;
+    stage("solve_s");
+  }
 
   // Reaction: F = sum over the top z-DoFs of (K u)_i with K assembled without constraints; the
   // traction integral is badly wrong with P1 (fem-meshing.md §3, §8b item 5).
-  const IndexSet top_z = DoFTools::extract_boundary_dofs(dof, fe.component_mask(uz), {meshing::kBoundaryTop});
-  double reaction = 0;
-  Vector<double> u_cell(fe.n_dofs_per_cell());
-  for (const auto& cell : dof.active_cell_iterators()) {
-    if (!cell->is_locally_owned()) continue;
-    cell->get_dof_indices(dofs);
-    if (std::none_of(dofs.begin(), dofs.end(), [&](types::global_dof_index d) { return top_z.is_element(d); })) continue;
-    fe_values.reinit(cell);
-    cell_stiffness(fe_values, lame, K);
-    cell->get_dof_values(displacement, u_cell);
-    K.vmult(f, u_cell);
-    for (unsigned i = 0; i < dofs.size(); ++i)
-      if (top_z.is_element(dofs[i])) reaction += f[i];
+  void compute_reaction() {
+    const FEValuesExtractors::Scalar uz(2);
+    const IndexSet top_z = DoFTools::extract_boundary_dofs(dof_, fe_.component_mask(uz), {meshing::kBoundaryTop});
+    FEValues<3> fe_values(mapping_, fe_, quadrature_, update_gradients | update_JxW_values);
+    FullMatrix<double> K(fe_.n_dofs_per_cell(), fe_.n_dofs_per_cell());
+    Vector<double> f(fe_.n_dofs_per_cell()), u_cell(fe_.n_dofs_per_cell());
+    std::vector<types::global_dof_index> dofs(fe_.n_dofs_per_cell());
+    double reaction = 0;
+    for (const auto& cell : dof_.active_cell_iterators()) {
+      if (!cell->is_locally_owned()) continue;
+      cell->get_dof_indices(dofs);
+      if (std::none_of(dofs.begin(), dofs.end(), [&](types::global_dof_index d) { return top_z.is_element(d); })) continue;
+      fe_values.reinit(cell);
+      cell_stiffness(fe_values, lame_, K);
+      cell->get_dof_values(displacement_, u_cell);
+      K.vmult(f, u_cell);
+      for (unsigned i = 0; i < dofs.size(); ++i)
+        if (top_z.is_element(dofs[i])) reaction += f[i];
+    }
+    reaction = Utilities::MPI::sum(reaction, comm_);
+    for (double e : problem_.strains) result_.reaction_force.push_back(reaction * e / reference_strain_);
+    result_.effective_modulus = (-reaction / result_.area) / reference_strain_;
+    stage("reaction_s");
   }
-  reaction = Utilities::MPI::sum(reaction, comm);
-  for (double e : problem.strains) result.reaction_force.push_back(reaction * e / reference_strain);
-  result.effective_modulus = (-reaction / result.area) / reference_strain;
-  stage("reaction_s");
 
   // Control points by a cached exact search (fem-meshing.md §4: VectorTools::point_value without
   // a cache picks wrong cells on tets in 9.4.1; RemotePointEvaluation is correct but its reinit
@@ -552,10 +605,11 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
   // tet number, and deal.II keeps the vertex order of each cell, so the containing tet and its
   // barycentric coordinates give the deal.II cell and the reference point (MappingFE of degree 1
   // is affine). A point outside the mesh (in a pore) is evaluated at the nearest mesh vertex.
-  if (!problem.points.empty()) {
-    const internal::TetLocator locator(mesh);
+  void evaluate_points() {
+    if (problem_.points.empty()) return;
+    const internal::TetLocator locator(mesh_);
     std::vector<internal::LocatedPoint> located;
-    for (const auto& p : problem.points) {
+    for (const auto& p : problem_.points) {
       PointDisplacement pd;
       pd.point = p;
       pd.evaluated_at = p;
@@ -566,7 +620,7 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
         found = locator.locate(pd.evaluated_at);
         if (!found) throw RunError("fem: a mesh vertex could not be located in its own mesh");
       }
-      result.points.push_back(pd);
+      result_.points.push_back(pd);
       located.push_back(*found);
     }
     // The owned deal.II cells of the located tets, in one pass over the owned cells.
@@ -574,53 +628,74 @@ Result solve(const TetMesh& mesh, const Problem& problem) {
     for (const auto& l : located) needed.push_back(l.tet);
     std::sort(needed.begin(), needed.end());
     needed.erase(std::unique(needed.begin(), needed.end()), needed.end());
-    std::vector<DoFHandler<3>::active_cell_iterator> owned_cell(needed.size(), dof.end());
-    for (const auto& cell : dof.active_cell_iterators()) {
+    std::vector<DoFHandler<3>::active_cell_iterator> owned_cell(needed.size(), dof_.end());
+    for (const auto& cell : dof_.active_cell_iterators()) {
       if (!cell->is_locally_owned()) continue;
       const auto it = std::lower_bound(needed.begin(), needed.end(), cell->id().get_coarse_cell_id());
       if (it != needed.end() && *it == cell->id().get_coarse_cell_id()) owned_cell[static_cast<std::size_t>(it - needed.begin())] = cell;
     }
     // Exactly one rank owns each point's cell; the others contribute zeros to one sum at the end.
-    std::vector<double> u(3 * problem.points.size(), 0.0);
+    std::vector<double> u(3 * problem_.points.size(), 0.0);
     int order_matches = 1;
     std::vector<Vector<double>> values(1, Vector<double>(3));
     for (std::size_t i = 0; i < located.size(); ++i) {
       const auto& cell = owned_cell[static_cast<std::size_t>(std::lower_bound(needed.begin(), needed.end(), located[i].tet) - needed.begin())];
-      if (cell == dof.end()) continue;
+      if (cell == dof_.end()) continue;
       const auto& b = located[i].barycentric;
-      FEValues<3> at_point(mapping, fe, Quadrature<3>(std::vector<Point<3>>{Point<3>(b[1], b[2], b[3])}),
+      FEValues<3> at_point(mapping_, fe_, Quadrature<3>(std::vector<Point<3>>{Point<3>(b[1], b[2], b[3])}),
                            update_values | update_quadrature_points);
       at_point.reinit(cell);
-      const auto& x = result.points[i].evaluated_at;
-      order_matches = order_matches && at_point.quadrature_point(0).distance(Point<3>(x[0], x[1], x[2])) <= 1e-8 * result.height;
-      at_point.get_function_values(displacement, values);
+      const auto& x = result_.points[i].evaluated_at;
+      order_matches = order_matches && at_point.quadrature_point(0).distance(Point<3>(x[0], x[1], x[2])) <= 1e-8 * result_.height;
+      at_point.get_function_values(displacement_, values);
       for (unsigned c = 0; c < 3; ++c) u[3 * i + c] = values[0][c];
     }
-    if (Utilities::MPI::min(order_matches, comm) == 0)
+    if (Utilities::MPI::min(order_matches, comm_) == 0)
       throw RunError("fem: deal.II's cell order differs from the mesh's (point evaluation would be wrong)");
-    Utilities::MPI::sum(u, comm, u);
-    for (std::size_t i = 0; i < result.points.size(); ++i)
-      for (double e : problem.strains) {
-        const double s = e / reference_strain;
-        result.points[i].displacement.push_back({s * u[3 * i], s * u[3 * i + 1], s * u[3 * i + 2]});
+    Utilities::MPI::sum(u, comm_, u);
+    for (std::size_t i = 0; i < result_.points.size(); ++i)
+      for (double e : problem_.strains) {
+        const double s = e / reference_strain_;
+        result_.points[i].displacement.push_back({s * u[3 * i], s * u[3 * i + 1], s * u[3 * i + 2]});
       }
     stage("points_s");
   }
 
-  if (!problem.vtu_directory.empty()) {
+  void output_results() {
+    if (problem_.vtu_directory.empty()) return;
     internal::SolvedFields fields;
-    fields.dof = &dof;
-    fields.mapping = &mapping;
-    fields.displacement = &displacement;
-    fields.reference_strain = reference_strain;
-    fields.lame = lame;
-    result.vtu_files = internal::write_fields(fields, problem.strains, problem.vtu_directory, comm);
+    fields.dof = &dof_;
+    fields.mapping = &mapping_;
+    fields.displacement = &displacement_;
+    fields.reference_strain = reference_strain_;
+    fields.lame = lame_;
+    result_.vtu_files = internal::write_fields(fields, problem_.strains, problem_.vtu_directory, comm_);
     stage("output_s");
   }
-  result.wall_s = wall_seconds() - t_start;
-  result.cpu_s = cpu_seconds() - cpu_start;
-  return result;
-}
+
+  const TetMesh& mesh_;
+  const Problem& problem_;
+  const MPI_Comm comm_;
+  parallel::fullydistributed::Triangulation<3> tria_;
+  const FESystem<3> fe_;
+  const MappingFE<3> mapping_;
+  const QGaussSimplex<3> quadrature_;
+  DoFHandler<3> dof_;
+  const internal::Lame lame_;
+  Result result_;
+  double stage_start_ = 0, reference_strain_ = 0;
+  ComponentSupport support_;
+  std::vector<Pin> pins_;
+  std::vector<std::size_t> global_vertex_;  // mesh vertex of each triangulation vertex
+  IndexSet owned_, relevant_;
+  AffineConstraints<double> constraints_;
+  PETScWrappers::MPI::SparseMatrix matrix_;
+  PETScWrappers::MPI::Vector rhs_, solution_, displacement_;
+};
+
+}  // namespace
+
+Result solve(const TetMesh& mesh, const Problem& problem) { return ElasticityProblem(mesh, problem).run(); }
 
 nlohmann::json to_json(const Result& r) {
   nlohmann::json pins = nlohmann::json::array();
