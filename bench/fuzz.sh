@@ -24,11 +24,12 @@ done
 build="$root/build-sanitize"
 # Before the build: gtest's test discovery runs every test binary, so it runs sanitized too.
 export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1" UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-[ -f "$build/CMakeCache.txt" ] || cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DDEMFEM_SANITIZE=address,undefined
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DDEMFEM_SANITIZE=address,undefined \
+  -DDEMFEM_TEST_TIMEOUT=7200
 cmake --build "$build" -j "${DEMFEM_JOBS:-2}"
 start=$(date +%s)
 DEMFEM_FUZZ_MUTATIONS="$mutations" DEMFEM_FUZZ_SEED="$seed" "$build/tests/fuzz/test_fuzz"
 echo "fuzz: $mutations mutations per format, seed $seed, $(( $(date +%s) - start )) s, address+undefined sanitizers"
 if [ "$suite" = 1 ]; then
-  (cd "$build" && ctest -j "${DEMFEM_JOBS:-2}" --timeout 3600 --output-on-failure)
+  (cd "$build" && ctest -j "${DEMFEM_JOBS:-2}" --output-on-failure)
 fi

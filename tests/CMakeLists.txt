@@ -3,6 +3,8 @@
 include(GoogleTest)
 set(DEMFEM_ROCKS_DIR "${PROJECT_SOURCE_DIR}/../shared/data/rocks" CACHE PATH "Optional folder with the 200^3 rock volumes")
 set(DEMFEM_CASES_DIR "${PROJECT_SOURCE_DIR}/cases")
+# Per-test limit in seconds; the sanitizer build (bench/fuzz.sh) runs 5-10x slower and raises it.
+set(DEMFEM_TEST_TIMEOUT 900 CACHE STRING "ctest timeout of each test [s]")
 
 # demfem_add_test(name sources... LIBS libs...): one GoogleTest executable registered with ctest.
 function(demfem_add_test name)
@@ -13,7 +15,7 @@ function(demfem_add_test name)
   target_compile_definitions(${name} PRIVATE DEMFEM_ROCKS_DIR="${DEMFEM_ROCKS_DIR}" DEMFEM_CASES_DIR="${DEMFEM_CASES_DIR}"
                                              DEMFEM_BINARY="$<TARGET_FILE:demfem>")
   demfem_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${DEMFEM_TEST_TIMEOUT})
 endfunction()
 
 foreach(module common meshing dem validation cli fuzz install)
