@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 
 #include <fmt/format.h>
 
@@ -61,8 +62,11 @@ std::vector<Sphere> read_spheres_csv(const std::string& path) {
 void write_spheres_csv(const std::string& path, const std::vector<Sphere>& spheres) {
   std::ofstream out(path);
   if (!out) throw InputError(fmt::format("cannot write {}", path));
-  out << "x,y,z,r\n";
-  for (const Sphere& s : spheres) out << fmt::format("{},{},{},{}\n", s.x, s.y, s.z, s.r);
+  // Formatted into one buffer and written once (a string per line was a tenth of `demfem spheres`).
+  fmt::memory_buffer text;
+  fmt::format_to(std::back_inserter(text), "x,y,z,r\n");
+  for (const Sphere& s : spheres) fmt::format_to(std::back_inserter(text), "{},{},{},{}\n", s.x, s.y, s.z, s.r);
+  out.write(text.data(), std::streamsize(text.size()));
   if (!out) throw InputError(fmt::format("cannot write {}", path));
 }
 

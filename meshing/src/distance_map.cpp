@@ -22,8 +22,10 @@ void transform_line(LineWorkspace& w, std::int64_t n, bool void_outside) {
   const std::int64_t first = void_outside ? -1 : 0;
   const std::int64_t last = void_outside ? n : n - 1;
   auto value = [&](std::int64_t q) -> std::int64_t { return (q < 0 || q >= n) ? 0 : w.f[q]; };
-  w.v.assign(static_cast<std::size_t>(last - first + 1), 0);
-  w.z.assign(static_cast<std::size_t>(last - first + 2), 0.0);
+  // Every entry is written before it is read, so the workspace is only grown, never cleared: clearing it
+  // for each of the 3 n^2 lines was 12 % of `demfem spheres` on the 100^3 Berea.
+  w.v.resize(static_cast<std::size_t>(last - first + 1));
+  w.z.resize(static_cast<std::size_t>(last - first + 2));
   std::int64_t k = -1;
   for (std::int64_t q = first; q <= last; ++q) {
     const std::int64_t fq = value(q);
@@ -64,8 +66,9 @@ std::uint32_t integer_sqrt(std::uint64_t n) {
 std::vector<std::uint32_t> squared_distance_map(const VoxelImage& image, OutsideIs outside) {
   const std::int64_t nx = image.nx(), ny = image.ny(), nz = image.nz();
   const bool void_outside = outside == OutsideIs::kVoid;
-  std::vector<std::int64_t> dist(image.size());
-  for (std::size_t i = 0; i < dist.size(); ++i) dist[i] = image.data[i] ? kInfinity : 0;
+  // The map is built in place in its 32-bit result; each line is transformed in 64 bits (kInfinity + d^2).
+  std::vector<std::uint32_t> dist(image.data.begin(), image.data.end());
+  for (std::uint32_t& d : dist) d = d ? kNoVoid : 0;
 
   // Pass along each axis; lines of one pass are independent, so they run in parallel and the
   // result does not depend on the thread count.
@@ -85,16 +88,16 @@ std::vector<std::uint32_t> squared_distance_map(const VoxelImage& image, Outside
       for (std::int64_t line = 0; line < lines; ++line) {
         const std::int64_t c1 = line % n_axis[a1], c2 = line / n_axis[a1];
         const std::int64_t base = c1 * stride[a1] + c2 * stride[a2];
-        for (std::int64_t q = 0; q < n; ++q) w.f[q] = dist[base + q * step];
+        for (std::int64_t q = 0; q < n; ++q) {
+          const std::uint32_t d = dist[base + q * step];
+          w.f[q] = d == kNoVoid ? kInfinity : std::int64_t(d);
+        }
         transform_line(w, n, void_outside);
-        for (std::int64_t q = 0; q < n; ++q) dist[base + q * step] = w.d[q];
+        for (std::int64_t q = 0; q < n; ++q) dist[base + q * step] = w.d[q] >= kInfinity ? kNoVoid : std::uint32_t(w.d[q]);
       }
     }
   }
-  std::vector<std::uint32_t> result(image.size());
-  for (std::size_t i = 0; i < result.size(); ++i)
-    result[i] = dist[i] >= kInfinity ? kNoVoid : static_cast<std::uint32_t>(dist[i]);
-  return result;
+  return dist;
 }
 
 }  // namespace demfem::meshing
