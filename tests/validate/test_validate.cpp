@@ -168,33 +168,43 @@ TEST(Validate, ClampedPlatesReachBothModelsAndStiffenThem) {
 }
 
 TEST(Validate, NoVerdictStandsOnAnUnconvergedReference) {
-  // A tolerance so tight that no mesh of the budget gets the reference to a tenth of it: the run ends with exit 4,
-  // "pass": null and the reason, after refining as far as the budget allows (here: one finer mesh, then
-  // max_refinements). With the finer check mesh adopted the same pair passes a looser limit.
+  // A tolerance so tight that no mesh of the budget can get the reference to a tenth of it: the run ends with
+  // exit 4, "pass": null and the reason, without solving a refinement that cannot end converged (each divides
+  // the estimate by 0.8^-2 here). A limit one refinement can reach is refined to; with the finer check mesh
+  // adopted the same pair passes a looser limit.
   const fs::path dir = scratch("unconverged");
   const std::string file = tiny_case(dir);
-  const std::string common = " --set reference_check.mesh_scale=0.8 --set reference_check.max_refinements=1";
-  const Result r = run(file + " --out " + (dir / "tight").string() + common + " --set tolerances.rel_rms_uz=1e-5");
-  EXPECT_EQ(r.status, 4) << r.output;
-  EXPECT_NE(r.output.find("NOT JUDGED"), std::string::npos) << r.output;
-  const auto summary = demfem::read_json((dir / "tight" / "summary.json").string());
-  EXPECT_TRUE(summary["pass"].is_null());
-  EXPECT_EQ(summary["verdict"], "not judged: reference not converged");
-  const auto& search = summary["fem"]["discretisation_error"];
-  EXPECT_FALSE(search["converged"].get<bool>());
-  ASSERT_EQ(search["levels"].size(), 3u);  // the case's mesh, the check at x0.8, one refinement at x0.64
-  EXPECT_NEAR(search["levels"][2]["mesh_scale"].get<double>(), 0.64, 1e-12);
-  EXPECT_EQ(search["reference_mesh_scale"], search["levels"][2]["mesh_scale"]);
-  EXPECT_NE(search["stopped_by"].get<std::string>().find("max_refinements"), std::string::npos);
-  // A limit between the case mesh's estimate and the finer one's: the finer check mesh becomes the reference.
-  const Result once = run(file + " --out " + (dir / "once").string() + " --set reference_check.mesh_scale=0.8" +
+  const std::string check = " --set reference_check.mesh_scale=0.8";
+  const Result once = run(file + " --out " + (dir / "once").string() + check +
                           " --set reference_check.max_refinements=0 --set tolerances.rel_rms_uz=1e-5");
-  const auto first = demfem::read_json((dir / "once" / "summary.json").string())["fem"]["discretisation_error"];
+  EXPECT_EQ(once.status, 4) << once.output;
+  EXPECT_NE(once.output.find("NOT JUDGED"), std::string::npos) << once.output;
+  const auto once_summary = demfem::read_json((dir / "once" / "summary.json").string());
+  EXPECT_TRUE(once_summary["pass"].is_null());
+  EXPECT_EQ(once_summary["verdict"], "not judged: reference not converged");
+  const auto& first = once_summary["fem"]["discretisation_error"];
+  EXPECT_FALSE(first["converged"].get<bool>());
+  EXPECT_NE(first["stopped_by"].get<std::string>().find("max_refinements"), std::string::npos);
   const double coarse = first["finest_pair_difference_rel_rms_uz"].get<double>() / (1 - 0.64);
   const double fine = 0.64 * coarse;
   EXPECT_NEAR(first["rel_rms_uz"].get<double>(), fine, 1e-12);  // the finest is reported when nothing converges
-  const double limit = 10 * 0.5 * (coarse + fine);                 // a tenth of it lies between the two
-  const Result adopted = run(file + " --out " + (dir / "adopted").string() + " --set reference_check.mesh_scale=0.8" +
+
+  const std::string one_refinement = check + " --set reference_check.max_refinements=1";
+  const Result hopeless = run(file + " --out " + (dir / "hopeless").string() + one_refinement + " --set tolerances.rel_rms_uz=1e-5");
+  EXPECT_EQ(hopeless.status, 4) << hopeless.output;
+  const auto search = demfem::read_json((dir / "hopeless" / "summary.json").string())["fem"]["discretisation_error"];
+  EXPECT_EQ(search["levels"].size(), 2u);  // the case's mesh and the check at x0.8: the refinement could not converge
+  EXPECT_NE(search["stopped_by"].get<std::string>().find("above the limit"), std::string::npos) << search.dump();
+
+  // A tenth of 8 fine: above the finer mesh's estimate, within reach of one refinement (0.64 fine).
+  const Result reachable = run(file + " --out " + (dir / "reachable").string() + one_refinement +
+                               " --set tolerances.rel_rms_uz=" + std::to_string(8 * fine));
+  const auto refined = demfem::read_json((dir / "reachable" / "summary.json").string())["fem"]["discretisation_error"];
+  ASSERT_EQ(refined["levels"].size(), 3u) << reachable.output;  // one refinement at x0.64
+  EXPECT_NEAR(refined["levels"][2]["mesh_scale"].get<double>(), 0.64, 1e-12);
+
+  const double limit = 10 * 0.5 * (coarse + fine);  // a tenth of it lies between the two
+  const Result adopted = run(file + " --out " + (dir / "adopted").string() + check +
                              " --set reference_check.max_refinements=0 --set tolerances.rel_rms_uz=" + std::to_string(limit));
   EXPECT_LE(adopted.status, 1) << adopted.output;
   const auto judged = demfem::read_json((dir / "adopted" / "summary.json").string());

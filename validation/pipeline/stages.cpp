@@ -442,12 +442,27 @@ ReferenceSearch search_reference(const Case& c, const std::string& resolved_case
     search.reference_max_abs_uz = search.error.fine_max_abs_uz;
     if (search.error.fine_rel_rms_uz <= search.limit) return search;
     const double next = search.levels[fine].mesh_scale * factor;
-    const double dofs = double(search.levels[fine].fem.result.dofs) / std::pow(factor, 3);
+    // The next meshes' sizes from how the DoFs grew between the two finest, not factor^-3: the mesh sizes are
+    // bounds, and where the surface sets them the count grows more slowly (a Berea crop: 1.5x from x1 to
+    // x0.67 and 1.9x from x0.67 to x0.45, where factor^-3 predicts 3.3x).
+    const ReferenceLevel &f = search.levels[fine], &g = search.levels[coarse];
+    const double growth = std::max(1.0, std::pow(double(f.fem.result.dofs) / double(g.fem.result.dofs),
+                                                 std::log(factor) / std::log(f.mesh_scale / g.mesh_scale)));
+    // How many more meshes the budget allows, and the error the last of them can be expected to reach
+    // (each refinement divides it by factor^-order): refinements that cannot end converged are not run.
+    int affordable = 0;
+    double dofs = double(f.fem.result.dofs);
+    while (affordable < rc.max_refinements - refinements && dofs * growth <= rc.max_dofs) dofs *= growth, ++affordable;
+    const double reachable = search.error.fine_rel_rms_uz * std::pow(factor, rc.order * affordable);
     if (refinements >= rc.max_refinements) {
       search.stopped_by = fmt::format("max_refinements = {} reached", rc.max_refinements);
-    } else if (dofs > rc.max_dofs) {
-      search.stopped_by = fmt::format("the next mesh (sizes x{:.3g}) would need about {:.3g} DoFs, above max_dofs = {:.3g}", next, dofs,
-                                      rc.max_dofs);
+    } else if (affordable == 0) {
+      search.stopped_by = fmt::format("the next mesh (sizes x{:.3g}) would need about {:.3g} DoFs, above max_dofs = {:.3g}", next,
+                                      double(f.fem.result.dofs) * growth, rc.max_dofs);
+    } else if (reachable > search.limit) {
+      search.stopped_by = fmt::format("{} more mesh{} within the budget (to about {:.3g} DoFs) would leave an estimated {:.3g}, above "
+                                      "the limit",
+                                      affordable, affordable == 1 ? "" : "es", dofs, reachable);
     } else {
       solve(next);
       continue;
