@@ -43,6 +43,9 @@ include(GNUInstallDirs)
 function(demfem_library target)
   target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  if(DEMFEM_SANITIZE)  # a program linking the instrumented static library needs the sanitizer runtimes
+    target_link_options(${target} INTERFACE -fsanitize=${DEMFEM_SANITIZE})
+  endif()
   string(REPLACE "demfem_" "" module ${target})
   set_target_properties(${target} PROPERTIES EXPORT_NAME ${module})
   install(TARGETS ${target} EXPORT demfemTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -23,8 +23,8 @@ std::string shell_quoted(const std::string& text) {
 std::string data_directory(const std::string& name) {
   std::error_code ec;
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  const std::filesystem::path bin = ec ? std::filesystem::current_path() : self.parent_path();
-  return (bin.parent_path() / "share" / "demfem" / name).lexically_normal().string();
+  if (ec) return "share/demfem/" + name;  // no /proc (not Linux): relative to the working folder
+  return (self.parent_path().parent_path() / "share" / "demfem" / name).lexically_normal().string();
 }
 
 bool draw_plot(const std::string& script, const std::vector<std::string>& arguments) {
