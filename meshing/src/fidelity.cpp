@@ -106,8 +106,11 @@ VolumeLoss monte_carlo_volume_loss(const std::vector<Sphere>& spheres, const Vox
     std::seed_seq seq{seed, static_cast<std::uint64_t>(block)};
     std::mt19937_64 rng(seq);
     const auto u = [](std::mt19937_64& g) { return double(g() >> 11) * 0x1.0p-53; };  // uniform in [0, 1), 53 bits
-    const std::uint64_t begin = std::uint64_t(block) * kBlock;
-    const std::uint64_t end = std::min(samples, begin + kBlock);
+    // The points are shared out evenly (counts differ by at most one), so no slab of equal weight is
+    // estimated from a remainder of a few points.
+    const std::uint64_t b = std::uint64_t(block), share = samples / std::uint64_t(n_blocks), extra = samples % std::uint64_t(n_blocks);
+    const std::uint64_t begin = b * share + std::min(b, extra);
+    const std::uint64_t end = begin + share + (b < extra ? 1 : 0);
     const double z0 = double(block) * slab;
     std::uint64_t block_hits = 0;
     for (std::uint64_t n = begin; n < end; ++n) {
