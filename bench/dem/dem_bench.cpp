@@ -1,5 +1,6 @@
 // bench/dem: throughput of the DEM engine. Not a test: figures are printed, not asserted.
 //   dem_bench sc|fcc [steps]          the peer scene of ../shared/research/dem-peer-scene.md
+//   dem_bench sc-hertz [steps]        the SC peer scene with Hertz-Mindlin contacts (peer_sc_hertz.liggghts)
 //   dem_bench fcc-bonded [steps]      the FCC peer scene with a parallel bond on every lattice contact
 //                                     (Table 1 defaults), Yade's bench/dem/yade_bonded_fcc.py scene
 //   dem_bench bonded SPHERES.csv [steps]   uniaxial compression of a bonded sphere model, Table 1 defaults
@@ -49,12 +50,14 @@ void report(const std::string& scene, const demfem::dem::DemSystem& system, long
 int main(int argc, char** argv) {
   return demfem::run_guarded("dem_bench", [&]() -> int {
     const std::string scene = argc > 1 ? argv[1] : "";
-    if (scene == "sc" || scene == "fcc" || scene == "fcc-bonded") {
-      const auto lattice =
-          scene == "sc" ? demfem::dem::PeerLattice::kSimpleCubic : demfem::dem::PeerLattice::kFaceCentredCubic;
+    if (scene == "sc" || scene == "sc-hertz" || scene == "fcc" || scene == "fcc-bonded") {
+      const auto lattice = scene.rfind("sc", 0) == 0 ? demfem::dem::PeerLattice::kSimpleCubic
+                                                     : demfem::dem::PeerLattice::kFaceCentredCubic;
       const bool bonded = scene == "fcc-bonded";
       const long steps = argc > 2 ? parse_steps(argv[2]) : 2000;
-      demfem::dem::PeerScene peer = demfem::dem::make_peer_scene(demfem::dem::peer_scene_spec(lattice, bonded));
+      demfem::dem::PeerSceneSpec spec = demfem::dem::peer_scene_spec(lattice, bonded);
+      spec.hertz = scene == "sc-hertz";
+      demfem::dem::PeerScene peer = demfem::dem::make_peer_scene(spec);
       report(scene, *peer.system, steps, [&](long n) {
         for (long s = 0; s < n; ++s) peer.system->step();
       });
@@ -83,7 +86,7 @@ int main(int argc, char** argv) {
                   run.system().counts().bonds_broken);
       return demfem::kExitOk;
     }
-    std::fprintf(stderr, "usage: dem_bench sc|fcc|fcc-bonded [steps] | dem_bench bonded SPHERES.csv [steps]\n");
+    std::fprintf(stderr, "usage: dem_bench sc|sc-hertz|fcc|fcc-bonded [steps] | dem_bench bonded SPHERES.csv [steps]\n");
     return demfem::kExitBadInput;
   });
 }

@@ -12,7 +12,7 @@
 namespace demfem::dem {
 namespace {
 
-constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'F', 'E', 'M', 'C', '3'};
+constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'F', 'E', 'M', 'C', '4'};
 
 using binary::read_value;
 using binary::read_vector;

@@ -276,7 +276,7 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
   // scaling applied), after a linear velocity ramp over one transit time.
   const double modulus =
       std::max(system_->bonds().empty() ? 0.0 : engine.bond.young_modulus + engine.bonded_linear.young_modulus,
-               engine.contact.young_modulus);
+               engine.contact.visit([](auto law, const auto& params) { return decltype(law)::wave_modulus(params); }));
   double mass = 0, volume = 0;
   for (std::size_t k = 0; k < system_->particles().size(); ++k) {
     const double r = system_->particles().radius[k];

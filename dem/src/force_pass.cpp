@@ -241,6 +241,8 @@ struct PackedPair {
   }
 
   Lane min_radius() const { return lane_min(radius_first, radius_second); }
+  /// R* = R_i R_j / (R_i + R_j) of Hertz's contact (hertz_mindlin.hpp).
+  Lane effective_radius() const { return radius_first * radius_second / (radius_first + radius_second); }
 
   /// The contact geometry and relative motion (PairGeometry) against the previous normals, and the reduced mass
   /// m_i m_j / (m_i + m_j) as DemSystem::contact_mass computes it. The contact point lies at the middle of the
@@ -418,7 +420,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
 
   const LinearSpringsT<Lane> springs =
       make_linear_springs(params_.bonded_linear, area_radius, length, contact_mass);
-  LinearHistoryT<Lane> linear_history{index.load(values, bonds.linear_shear_force)};
+  ContactHistoryT<Lane> linear_history{index.load(values, bonds.linear_shear_force)};
   const Lane overlap = index.load(values, bonds.reference_gap) - g.motion.gap;
   const LaneMask touching = overlap >= 0.0;
   const LaneVec linear = linear_contact_step(params_.bonded_linear, springs, overlap, linear_history, g.motion);
@@ -452,11 +454,12 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
                -(g.arm_first * lever + moment + offset_torque), moment - g.arm_second * lever + offset_torque);
 }
 
-// One pack of unbonded sphere-sphere contacts (linear model, dem-model.md §1.1, §1.3-§1.4). A contact is
-// engaged below the reference gap; it gets its springs when it engages and loses them (and its history)
-// when it separates, which happens in scalar code since it is rare.
-__attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
-                                                      double increment_dt) {
+// One pack of unbonded sphere-sphere contacts under the contact law (contact_law.hpp; dem-model.md §1.1,
+// §1.3-§1.4). A contact is engaged below the reference gap; it gets its stiffness length when it engages and
+// loses it (and its history) when it separates, which happens in scalar code since it is rare.
+template <class Law>
+__attribute__((flatten)) void DemSystem::contact_pack(const typename Law::Params& law, std::int32_t first,
+                                                      std::int32_t lo, std::int32_t hi, double increment_dt) {
   const PackIndex index(first, lo, hi);
   ContactColumns& contacts = contacts_;
   BlockTable<ContactColumns::kWidth>& values = contacts.values;
@@ -480,28 +483,62 @@ __attribute__((flatten)) void DemSystem::contact_pack(std::int32_t first, std::i
       continue;
     }
     any = true;
-    if (!contacts.active[c]) {  // a new linear contact below the reference gap (dem-model.md §1.1)
+    if (!contacts.active[c]) {  // a new contact below the reference gap (dem-model.md §1.1)
       const double ri = pair.radius_first[t], rj = pair.radius_second[t];
       contacts.active[c] = 1;  // its history is zero, so the turn from the unset normal carries nothing
       values(c, contacts.stiffness_length) = stiffness_length(ri, rj, ri + rj + pair.gap[t]);
     }
   }
   if (!any) return;
-  Lane contact_mass;
+  ContactShapeT<Lane> shape;
   const PairGeometry<Lane> g =
-      pair.geometry(sphere_state_, index.load(values, contacts.normal), increment_dt, contact_mass);
-  // Springs from L, the radii and the masses, exactly as contact_record derives them (a unit length in the
-  // lanes not engaged keeps their dropped arithmetic finite).
-  const Lane length = select(engaged, index.load(values, contacts.stiffness_length), Lane(1.0));
-  const LinearSpringsT<Lane> springs =
-      make_linear_springs(params_.contact, pair.min_radius(), length, contact_mass);
-  LinearHistoryT<Lane> history{index.load(values, contacts.shear_force)};
-  const LaneVec force = linear_contact_step(params_.contact, springs, overlap, history, g.motion);
+      pair.geometry(sphere_state_, index.load(values, contacts.normal), increment_dt, shape.contact_mass);
+  // Springs from the shape, exactly as contact_record derives them (a unit length in the lanes not engaged
+  // keeps their dropped arithmetic finite).
+  shape.area_radius = pair.min_radius();
+  shape.stiffness_length = select(engaged, index.load(values, contacts.stiffness_length), Lane(1.0));
+  shape.effective_radius = pair.effective_radius();
+  ContactHistoryT<Lane> history{index.load(values, contacts.shear_force)};
+  const LaneVec force = Law::step(law, Law::springs(law, shape), overlap, history, g.motion);
   const LaneVec lever = g.lever(force);
   index.store(g.motion.normal, values, contacts.normal, engaged);
   index.store(history.shear_force, values, contacts.shear_force, engaged);
   deliver_pack(load_sums_.data(), deferred_loads_.data(), deferred_slots_.data() + nb, index, pair, engaged, force,
                -(g.arm_first * lever), -(g.arm_second * lever));
+}
+
+// Inlined into the force pass's sweep, as the wall contacts were before the contact laws became a concept: the
+// engine contracts multiply-adds into FMA (dem/CMakeLists.txt), where they contract depends on the code the
+// compiler sees at once, and the linear law keeps the bits it had.
+template <class Law>
+__attribute__((always_inline)) inline Vec3 DemSystem::wall_contact_force(const typename Law::Params& law, WallContact& wc, double increment_dt) {
+  const Particles& p = particles_;
+  const PairGeometry<double> g = wall_geometry(p, walls_[wc.wall], wc, increment_dt);
+  const double overlap = wc.reference_gap - g.motion.gap;
+  if (overlap < 0.0 && !wc.tied) {
+    if (wc.active) wc = WallContact{wc.wall, wc.particle, 0, wc.reference_gap, wc.area_radius, wc.stiffness_length, 0, {}, 0, {}, {}};
+    return {};
+  }
+  wc.active = 1;
+  Vec3 f, torque;
+  if (!wc.tied) {
+    f = Law::step(law, Law::springs(law, wall_shape(wc)), overlap, wc.history, g.motion);
+  } else {
+    // A plate tie is a bonded contact whatever the contact law: the linear group of the parallel-bond model,
+    // its Coulomb limit the linear wall's (frictionless roller plates), and the bond part, accumulated
+    // incrementally as a parallel bond's normal force and bending moment (P&C04, dem-model.md §1.4), with the
+    // arm of the face's centroid off the centre line.
+    f = linear_contact_step(params_.contact.of<LinearContactLaw>(), tie_springs(wc), overlap, wc.history, g.motion);
+    const BondSection tie = tie_section(wc);
+    wc.tie_normal_force -= tie.normal_stiffness() * g.motion.normal_increment();
+    wc.bending_moment -= tie.bending_stiffness() * g.motion.bending_increment();
+    f += wc.tie_normal_force * g.motion.normal;
+    torque = cross(wc.contact_offset, f) + wc.bending_moment;
+  }
+  torque -= g.arm_second * g.lever(f);
+  LoadSum& sum = load_sums_[wc.particle];
+  for (int a = 0; a < 3; ++a) sum.force[a] += f[a], sum.torque[a] += torque[a];
+  return f;
 }
 
 bool DemSystem::compute_forces(double increment_dt, bool within_step) {
@@ -526,42 +563,15 @@ bool DemSystem::compute_forces(double increment_dt, bool within_step) {
         bond_pack<false>(first, bonds_lo, bonds_hi, increment_dt, strength);
       });
     }
-    const std::int32_t contacts_lo = contact_offsets_[begin], contacts_hi = contact_offsets_[end];
-    for_each_pack(contacts_lo, contacts_hi, [&](std::int32_t first) {
-      contact_pack(first, contacts_lo, contacts_hi, increment_dt);
+    params_.contact.visit([&](auto law, const auto& law_params) {
+      using Law = decltype(law);
+      const std::int32_t contacts_lo = contact_offsets_[begin], contacts_hi = contact_offsets_[end];
+      for_each_pack(contacts_lo, contacts_hi, [&](std::int32_t first) {
+        contact_pack<Law>(law_params, first, contacts_lo, contacts_hi, increment_dt);
+      });
+      for (std::int32_t w = wall_offsets_[begin]; w < wall_offsets_[end]; ++w)
+        wall_contact_forces_[w] = wall_contact_force<Law>(law_params, wall_contacts_[w], increment_dt);
     });
-    for (std::int32_t w = wall_offsets_[begin]; w < wall_offsets_[end]; ++w) {
-      WallContact& wc = wall_contacts_[w];
-      const PairGeometry<double> g = wall_geometry(p, walls_[wc.wall], wc, increment_dt);
-      const double overlap = wc.reference_gap - g.motion.gap;
-      Vec3 f;
-      if (overlap >= 0.0 || wc.tied) {
-        if (!wc.active) {  // sphere-wall: a = L = R or a plate face's, reduced mass = the sphere's (DESIGN.md §4)
-          // A plate tie's springs are a bonded contact's (the linear group of the parallel-bond model); its
-          // Coulomb limit stays the wall's (frictionless roller plates).
-          wc.springs = make_linear_springs(wc.tied ? params_.bonded_linear : params_.contact, wc.area_radius,
-                                           wc.stiffness_length, p.mass[wc.particle]);
-          wc.active = 1;
-        }
-        f = linear_contact_step(params_.contact, wc.springs, overlap, wc.history, g.motion);
-        Vec3 torque;
-        if (wc.tied) {
-          // The tie's bond part, accumulated incrementally as a parallel bond's normal force and bending moment
-          // (P&C04, dem-model.md §1.4), and the arm of the face's centroid off the centre line.
-          const BondSection tie = tie_section(wc);
-          wc.tie_normal_force -= tie.normal_stiffness() * g.motion.normal_increment();
-          wc.bending_moment -= tie.bending_stiffness() * g.motion.bending_increment();
-          f += wc.tie_normal_force * g.motion.normal;
-          torque = cross(wc.contact_offset, f) + wc.bending_moment;
-        }
-        torque -= g.arm_second * g.lever(f);
-        LoadSum& sum = load_sums_[wc.particle];
-        for (int a = 0; a < 3; ++a) sum.force[a] += f[a], sum.torque[a] += torque[a];
-      } else if (wc.active) {
-        wc = WallContact{wc.wall, wc.particle, 0, wc.reference_gap, wc.area_radius, wc.stiffness_length, 0, {}, 0, {}, {}, {}};
-      }
-      wall_contact_forces_[w] = f;
-    }
   };
   const std::int64_t chunks = (n_i + (std::int64_t{1} << kChunkShift) - 1) >> kChunkShift;
 

@@ -30,7 +30,8 @@ double DemSystem::stable_limit() const {
   rotation.assign(n, Dof{});
   // arm2: the squared distance from the centre to the contact point. On the line of centres only the shear
   // springs turn the sphere; off it (off_line) the normal ones do too.
-  const auto add = [&](std::size_t k, const LinearSprings& s, double bond_kt, double bond_kr, double arm2, bool off_line) {
+  const auto add = [&](std::size_t k, const ContactStiffness& s, double bond_kt, double bond_kr, double arm2,
+                       bool off_line) {
     translation[k].stiffness += std::max(s.kn, s.ks) + bond_kt;
     translation[k].damping += std::max(s.cn, s.cs);
     rotation[k].stiffness += ((off_line ? std::max(s.kn, s.ks) : s.ks) + bond_kt) * arm2 + bond_kr;
@@ -47,22 +48,24 @@ double DemSystem::stable_limit() const {
     const double along_i = p.radius[b.pair.i] + 0.5 * gap + b.arm_shift, along_j = p.radius[b.pair.j] + 0.5 * gap - b.arm_shift;
     const double offset2 = norm2(b.contact_offset);
     const bool off_line = offset2 > 0.0;
-    add(b.pair.i, b.linear, kt, kr, off_line ? std::max(radius2(b.pair.i), along_i * along_i + offset2) : radius2(b.pair.i), off_line);
-    add(b.pair.j, b.linear, kt, kr, off_line ? std::max(radius2(b.pair.j), along_j * along_j + offset2) : radius2(b.pair.j), off_line);
+    const ContactStiffness linear = LinearContactLaw::stiffness(params_.bonded_linear, b.linear, 0.0);
+    add(b.pair.i, linear, kt, kr, off_line ? std::max(radius2(b.pair.i), along_i * along_i + offset2) : radius2(b.pair.i), off_line);
+    add(b.pair.j, linear, kt, kr, off_line ? std::max(radius2(b.pair.j), along_j * along_j + offset2) : radius2(b.pair.j), off_line);
   }
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
     if (!contacts_.active[k]) continue;
     const Contact c = contact_record(k);
-    add(c.pair.i, c.springs, 0, 0, radius2(c.pair.i), false), add(c.pair.j, c.springs, 0, 0, radius2(c.pair.j), false);
+    add(c.pair.i, c.stiffness, 0, 0, radius2(c.pair.i), false), add(c.pair.j, c.stiffness, 0, 0, radius2(c.pair.j), false);
   }
   for (const WallContact& c : wall_contacts_) {
     if (!c.active) continue;
+    const ContactStiffness s = wall_stiffness(c, c.reference_gap - wall_gap(c));
     if (!c.tied) {
-      add(c.particle, c.springs, 0, 0, radius2(c.particle), false);
+      add(c.particle, s, 0, 0, radius2(c.particle), false);
       continue;
     }
     const BondSection tie = tie_section(c);
-    add(c.particle, c.springs, tie.normal_stiffness(), tie.bending_stiffness(),
+    add(c.particle, s, tie.normal_stiffness(), tie.bending_stiffness(),
         c.stiffness_length * c.stiffness_length + norm2(c.contact_offset), true);
   }
   const auto limit_of = [](double inertia, const Dof& dof) {
@@ -72,7 +75,12 @@ double DemSystem::stable_limit() const {
   double limit = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < n; ++k) {
     if (p.prescribed[k]) continue;
-    const LinearSprings wall = make_linear_springs(params_.contact, p.radius[k], p.radius[k], p.mass[k]);
+    // The floor: the sphere on a wall at no overlap (a = L = R, DESIGN.md §4; a Hertz contact at its
+    // stable_step_overlap).
+    WallContact on_wall;
+    on_wall.particle = static_cast<std::int32_t>(k);
+    on_wall.area_radius = on_wall.stiffness_length = p.radius[k];
+    const ContactStiffness wall = wall_stiffness(on_wall, 0.0);
     const double arm2 = p.radius[k] * p.radius[k];
     const Dof t = translation[k].stiffness > std::max(wall.kn, wall.ks)
                       ? translation[k]
@@ -170,25 +178,27 @@ double DemSystem::elastic_energy() const {
     const Bond b = bond_record(k);
     const double gap = norm(branch(b.pair)) - p.radius[b.pair.i] - p.radius[b.pair.j];
     const double overlap = std::max(0.0, b.reference_gap - gap);
-    e += linear_contact_energy(b.linear, b.linear.kn * overlap, b.linear_history);
+    e += LinearContactLaw::energy(params_.bonded_linear, b.linear, overlap, b.linear_history);
     if (b.state == BondState::kIntact) e += parallel_bond_energy(b.section, b.history);
   }
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
     if (!contacts_.active[k]) continue;
     const Contact c = contact_record(k);
     const double gap = norm(branch(c.pair)) - p.radius[c.pair.i] - p.radius[c.pair.j];
-    e += linear_contact_energy(c.springs, c.springs.kn * std::max(0.0, params_.contact_reference_gap - gap), c.history);
+    e += contact_energy(contact_shape(c.pair, c.stiffness_length), std::max(0.0, params_.contact_reference_gap - gap),
+                        c.history);
   }
   for (const WallContact& c : wall_contacts_) {
     if (!c.active) continue;
-    const Wall& w = walls_[c.wall];
-    const double gap = dot(p.position[c.particle] - w.point, w.normal) - p.radius[c.particle];
-    e += linear_contact_energy(c.springs, c.springs.kn * std::max(0.0, c.reference_gap - gap), c.history);
-    if (c.tied) {
-      const BondSection tie = tie_section(c);
-      e += 0.5 * (c.tie_normal_force * c.tie_normal_force / tie.normal_stiffness() +
-                  norm2(c.bending_moment) / tie.bending_stiffness());
+    const double overlap = std::max(0.0, c.reference_gap - wall_gap(c));
+    if (!c.tied) {
+      e += contact_energy(wall_shape(c), overlap, c.history);
+      continue;
     }
+    const BondSection tie = tie_section(c);
+    e += LinearContactLaw::energy(params_.bonded_linear, tie_springs(c), overlap, c.history);
+    e += 0.5 * (c.tie_normal_force * c.tie_normal_force / tie.normal_stiffness() +
+                norm2(c.bending_moment) / tie.bending_stiffness());
   }
   return e;
 }

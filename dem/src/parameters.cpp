@@ -101,12 +101,14 @@ const std::vector<Key>& keys() {
                            one([](DemParameters& p) -> double& { return p.engine.bonded_linear.stiffness_ratio; })));
     k.push_back(number_key("bonded_friction",
                            one([](DemParameters& p) -> double& { return p.engine.bonded_linear.friction; })));
-    // Damp group: one pair of ratios for every contact.
+    // Damp group: one pair of ratios for every linear contact.
     k.push_back(number_key("normal_damping_ratio", [](DemParameters& p) {
-      return std::vector<double*>{&p.engine.bonded_linear.normal_damping_ratio, &p.engine.contact.normal_damping_ratio};
+      return std::vector<double*>{&p.engine.bonded_linear.normal_damping_ratio,
+                                  &p.engine.contact.of<LinearContactLaw>().normal_damping_ratio};
     }));
     k.push_back(number_key("shear_damping_ratio", [](DemParameters& p) {
-      return std::vector<double*>{&p.engine.bonded_linear.shear_damping_ratio, &p.engine.contact.shear_damping_ratio};
+      return std::vector<double*>{&p.engine.bonded_linear.shear_damping_ratio,
+                                  &p.engine.contact.of<LinearContactLaw>().shear_damping_ratio};
     }));
     k.push_back(
         {"slip_limit",  // which force the Coulomb limit caps, for every linear contact
@@ -114,16 +116,27 @@ const std::vector<Key>& keys() {
            const std::string text = as_string("slip_limit", node);
            if (text != "spring" && text != "total")
              throw InputError(fmt::format("dem parameter slip_limit = '{}' is not one of spring, total", text));
-           p.engine.bonded_linear.slip_limits_total_force = p.engine.contact.slip_limits_total_force = text == "total";
+           p.engine.bonded_linear.slip_limits_total_force =
+               p.engine.contact.of<LinearContactLaw>().slip_limits_total_force = text == "total";
          },
-         [](const DemParameters& p) { return Json(p.engine.contact.slip_limits_total_force ? "total" : "spring"); }});
-    // Linear contact model (walls and contacts created during loading).
-    k.push_back(number_key("contact_young_modulus",
-                           one([](DemParameters& p) -> double& { return p.engine.contact.young_modulus; })));
-    k.push_back(number_key("contact_stiffness_ratio",
-                           one([](DemParameters& p) -> double& { return p.engine.contact.stiffness_ratio; })));
-    k.push_back(
-        number_key("contact_friction", one([](DemParameters& p) -> double& { return p.engine.contact.friction; })));
+         [](const DemParameters& p) {
+           return Json(p.engine.contact.of<LinearContactLaw>().slip_limits_total_force ? "total" : "spring");
+         }});
+    // The contact law of walls and of contacts created during loading, and each law's keys (contact_laws.hpp).
+    k.push_back({"contact_law",
+                 [](DemParameters& p, const toml::node& node) {
+                   p.engine.contact.select(as_string("contact_law", node));
+                 },
+                 [](const DemParameters& p) { return Json(p.engine.contact.selected_name()); }});
+    ContactLaws{}.for_each([&](auto law, const auto&) {
+      using Law = decltype(law);
+      for (const auto& field : Law::fields()) {
+        const auto member = field.member;
+        k.push_back(number_key(std::string(Law::kKeyPrefix) + "_" + field.key, one([member](DemParameters& p) -> double& {
+                                 return p.engine.contact.of<Law>().*member;
+                               })));
+      }
+    });
     k.push_back(number_key("contact_reference_gap",
                            one([](DemParameters& p) -> double& { return p.engine.contact_reference_gap; })));
     // Bodies, integration, neighbour search.
@@ -204,7 +217,10 @@ toml::table parse_case(const std::string& case_path) {
 void EngineParams::validate() const {
   bond.validate();
   bonded_linear.validate("bonded");
-  contact.validate("contact");
+  contact.for_each([](auto law, const auto& params) {
+    using Law = decltype(law);
+    params.validate(Law::kKeyPrefix);
+  });
   require_non_negative("bond_gap", bond_gap);
   require_non_negative("contact_reference_gap", contact_reference_gap);
   require_positive("density", density);
@@ -310,6 +326,16 @@ nlohmann::json to_json(const DemParameters& params) {
 std::vector<std::string> parameter_keys() {
   std::vector<std::string> names;
   for (const Key& k : keys()) names.push_back(k.name);
+  return names;
+}
+
+std::vector<std::string> modulus_keys() {
+  std::vector<std::string> names = {"bond_young_modulus", "bonded_young_modulus"};
+  ContactLaws{}.for_each([&](auto law, const auto&) {
+    using Law = decltype(law);
+    for (const auto& field : Law::fields())
+      if (field.modulus) names.push_back(std::string(Law::kKeyPrefix) + "_" + field.key);
+  });
   return names;
 }
 

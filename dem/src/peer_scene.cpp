@@ -44,7 +44,19 @@ PeerScene make_peer_scene(const PeerSceneSpec& spec) {
 
   EngineParams params;
   // k_n = k_t = E pi R^2 / (2R) = 3141.59 N/m, mu, beta; Coulomb limit on spring + dashpot as the peers do.
-  params.contact = {2e6, 1.0, 0.577, 0.5, 0.5, true};
+  params.contact.of<LinearContactLaw>() = {2e6, 1.0, 0.577, 0.5, 0.5, true};
+  if (spec.hertz) {
+    // bench/dem/peer_sc_hertz.liggghts: E = 5e7 Pa, nu = 0.25, mu = 0.577 and restitution e = 0.5, whose
+    // damping ratio is beta = -ln e / sqrt(ln^2 e + pi^2) (hertz_mindlin.hpp). The tangent stiffness at the
+    // scene's overlaps (2 to about 20 micrometres) spans 1.7 to 5.3 kN/m, around the linear scene's 3.1 kN/m.
+    params.contact.select(HertzMindlinLaw::kName);
+    HertzMindlinParams& hertz = params.contact.of<HertzMindlinLaw>();
+    const double log_restitution = std::log(0.5);
+    hertz.young_modulus = 5e7;
+    hertz.poisson_ratio = 0.25;
+    hertz.friction = 0.577;
+    hertz.damping_ratio = -log_restitution / std::sqrt(log_restitution * log_restitution + kPi * kPi);
+  }
   params.contact_reference_gap = 0.0;  // contact while the spheres overlap
   params.stiffness_length = StiffnessLength::kRadiusSum;
   params.density = 2700;

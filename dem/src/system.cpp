@@ -137,13 +137,53 @@ Contact DemSystem::contact_record(std::size_t c) const {
   contact.active = contacts_.active[c];
   contact.stiffness_length = v(c, ContactColumns::stiffness_length);
   contact.normal = v.get(c, ContactColumns::normal);
+  contact.history.shear_force = v.get(c, ContactColumns::shear_force);
   if (contact.active) {
     const PairKey& key = contact.pair;
-    contact.springs = make_linear_springs(params_.contact, std::min(particles_.radius[key.i], particles_.radius[key.j]),
-                                          contact.stiffness_length, contact_mass(key.i, key.j));
+    const double gap = norm(branch(key)) - particles_.radius[key.i] - particles_.radius[key.j];
+    contact.stiffness = contact_stiffness(contact, params_.contact_reference_gap - gap);
   }
-  contact.history.shear_force = v.get(c, ContactColumns::shear_force);
   return contact;
+}
+
+ContactShape DemSystem::contact_shape(const PairKey& key, double stiffness_length) const {
+  const double ri = particles_.radius[key.i], rj = particles_.radius[key.j];
+  return {std::min(ri, rj), stiffness_length, ri * rj / (ri + rj), contact_mass(key.i, key.j)};
+}
+
+ContactShape DemSystem::wall_shape(const WallContact& contact) const {
+  const auto k = static_cast<std::size_t>(contact.particle);
+  return {contact.area_radius, contact.stiffness_length, particles_.radius[k], particles_.mass[k]};
+}
+
+double DemSystem::wall_gap(const WallContact& contact) const {
+  const Wall& wall = walls_[contact.wall];
+  const auto k = static_cast<std::size_t>(contact.particle);
+  return dot(particles_.position[k] - wall.point, wall.normal) - particles_.radius[k];
+}
+
+ContactStiffness DemSystem::contact_stiffness(const Contact& contact, double overlap) const {
+  return params_.contact.visit([&](auto law, const auto& law_params) {
+    using Law = decltype(law);
+    return Law::stiffness(law_params, Law::springs(law_params, contact_shape(contact.pair, contact.stiffness_length)),
+                          overlap);
+  });
+}
+
+ContactStiffness DemSystem::wall_stiffness(const WallContact& contact, double overlap) const {
+  // A plate tie: the bonded linear group, whatever the contact law (force_pass.cpp, wall_contact_force).
+  if (contact.tied) return LinearContactLaw::stiffness(params_.bonded_linear, tie_springs(contact), overlap);
+  return params_.contact.visit([&](auto law, const auto& law_params) {
+    using Law = decltype(law);
+    return Law::stiffness(law_params, Law::springs(law_params, wall_shape(contact)), overlap);
+  });
+}
+
+double DemSystem::contact_energy(const ContactShape& shape, double overlap, const ContactHistory& history) const {
+  return params_.contact.visit([&](auto law, const auto& law_params) {
+    using Law = decltype(law);
+    return Law::energy(law_params, Law::springs(law_params, shape), overlap, history);
+  });
 }
 
 /// Records rebuilt from the engine's columns when `revision` has moved since they were made.

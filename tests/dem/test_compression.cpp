@@ -72,7 +72,7 @@ TEST(DemCompression, BondedCubicBlockMatchesItsSpringChains) {
     ASSERT_TRUE(run.run());
     const EngineParams& p = request.params.engine;
     const double chain_k = (p.bond.young_modulus + p.bonded_linear.young_modulus) * kPi * 0.25;
-    const double wall_k = p.contact.young_modulus * kPi * 0.25 / 0.5;
+    const double wall_k = p.contact.of<LinearContactLaw>().young_modulus * kPi * 0.25 / 0.5;
     const double compliance = (nz - 1) / chain_k + 2.0 / wall_k;
     const double expected = nz / compliance;
     const double measured = run.summary()["modulus"]["value"];  // over 0.0025 .. 0.0075 from the held records
@@ -94,7 +94,7 @@ TEST(DemCompression, WallsPlacedAgainstTheSampleStartForceFree) {
   ASSERT_TRUE(run.run());
   const EngineParams& p = request.params.engine;
   const double chain_k = (p.bond.young_modulus + p.bonded_linear.young_modulus) * kPi * 0.25;
-  const double wall_k = p.contact.young_modulus * kPi * 0.25 / 0.5;
+  const double wall_k = p.contact.of<LinearContactLaw>().young_modulus * kPi * 0.25 / 0.5;
   const double expected = nz / ((nz - 1) / chain_k + 2.0 / wall_k);
   EXPECT_NEAR(run.summary()["modulus"]["value"].get<double>(), expected, 0.01 * expected);
 }

@@ -53,8 +53,8 @@ TEST(DemDynamics, DashpotGivesTheRestitutionOfItsDampingRatio) {
   // A linear contact with normal damping ratio beta ends a collision at e = exp(-pi beta / sqrt(1 - beta^2)).
   EngineParams p;
   p.contact_reference_gap = 0.0;
-  p.contact.normal_damping_ratio = 0.3;
-  p.contact.shear_damping_ratio = 0.0;
+  p.contact.of<LinearContactLaw>().normal_damping_ratio = 0.3;
+  p.contact.of<LinearContactLaw>().shear_damping_ratio = 0.0;
   p.time_step = 2e-4;
   DemSystem s = two_spheres(p, 0.01);
   s.initialize();

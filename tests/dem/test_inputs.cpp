@@ -158,7 +158,7 @@ TEST(DemParameters, LibraryRejectsBadValues) {
   set_parameter(q, "stiffness_length", "radius_sum");
   EXPECT_EQ(q.engine.stiffness_length, StiffnessLength::kRadiusSum);
   set_parameter(q, "normal_damping_ratio", "0.25");
-  EXPECT_EQ(q.engine.contact.normal_damping_ratio, 0.25);
+  EXPECT_EQ(q.engine.contact.of<LinearContactLaw>().normal_damping_ratio, 0.25);
   EXPECT_EQ(q.engine.bonded_linear.normal_damping_ratio, 0.25);
 }
 

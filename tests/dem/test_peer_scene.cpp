@@ -18,6 +18,20 @@ TEST(DemPeerScene, SimpleCubicMatchesLammpsTopPlatenForce) {
   EXPECT_NEAR(top_platen_force(scene), 61.71927, 61.71927 * 1e-4);
 }
 
+// The same scene with Hertz-Mindlin contacts against LIGGGHTS 3.8.0 (`model hertz tangential history`,
+// bench/dem/peer_sc_hertz.liggghts, run here): 11.8929398 N at step 500, 60.5484614 N at 2000. (At step 0
+// LIGGGHTS's platen has not yet been given its speed, so its 2.5995328 N is the Hertz springs' alone.)
+TEST(DemPeerScene, SimpleCubicHertzMindlinMatchesLiggghtsTopPlatenForce) {
+  PeerSceneSpec spec = peer_scene_spec(PeerLattice::kSimpleCubic);
+  spec.hertz = true;
+  PeerScene scene = make_peer_scene(spec);
+  ASSERT_EQ(scene.system->counts().contacts, 120224u);
+  for (int s = 0; s < 500; ++s) scene.system->step();
+  EXPECT_NEAR(top_platen_force(scene), 11.8929398, 11.8929398 * 1e-5);
+  for (int s = 500; s < 2000; ++s) scene.system->step();
+  EXPECT_NEAR(top_platen_force(scene), 60.5484614, 60.5484614 * 1e-5);
+}
+
 /// Lattice contacts of an FCC block of nx x ny x nz unit cells, periodic in x and y, bounded in z: 2 nz
 /// (001) layers of 2 nx ny spheres, each sphere with 4 neighbours in its layer and 4 in each adjacent
 /// layer, so 2 nz x 4 nx ny in-layer pairs and (2 nz - 1) x 8 nx ny between layers.

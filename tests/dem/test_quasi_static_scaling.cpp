@@ -32,7 +32,7 @@ CompressionRequest jittered_block_request(double modulus_scale) {
   EngineParams& e = r.params.engine;
   e.bond.young_modulus *= modulus_scale;
   e.bonded_linear.young_modulus *= modulus_scale;
-  e.contact.young_modulus *= modulus_scale;
+  e.contact.of<LinearContactLaw>().young_modulus *= modulus_scale;
   r.params.compression.modulus_strain_from = 0.005;
   r.params.compression.modulus_strain_to = 0.015;
   return r;

@@ -204,7 +204,7 @@ TEST(ParallelBond, FastVerdictAgreesWithThePeakStresses) {
 
 TEST(LinearContact, SlipsAtFrictionTimesNormalForce) {
   EngineParams p = undamped_params();
-  p.contact.friction = 0.5;
+  p.contact.of<LinearContactLaw>().friction = 0.5;
   p.contact_reference_gap = 0.0;
   p.time_step = kDt;
   DemSystem s = two_spheres(p, -0.01);  // overlap 0.01, unbonded
@@ -214,8 +214,8 @@ TEST(LinearContact, SlipsAtFrictionTimesNormalForce) {
   const double omega = 0.5;
   s.particles().angular_velocity[0] = s.particles().angular_velocity[1] = {0, 0, omega};
   ASSERT_EQ(s.contacts().size(), 1u);
-  const LinearSprings springs = s.contacts()[0].springs;
-  EXPECT_NEAR(springs.kn, p.contact.young_modulus * kPi / 1.99, 1e-6);  // L = centre distance at creation
+  const ContactStiffness springs = s.contacts()[0].stiffness;
+  EXPECT_NEAR(springs.kn, p.contact.of<LinearContactLaw>().young_modulus * kPi / 1.99, 1e-6);  // L = centre distance at creation
   const double normal = springs.kn * 0.01;
   const double per_step = 1.99 * omega * kDt;  // (R1 + R2 + gap) omega dt
   for (int k = 1; k <= 60; ++k) {

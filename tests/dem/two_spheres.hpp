@@ -7,7 +7,8 @@ namespace demfem::dem::test_support {
 /// Parameters with every dashpot off, so springs can be checked in isolation.
 inline EngineParams undamped_params() {
   EngineParams p;
-  for (LinearContactParams* l : {&p.bonded_linear, &p.contact}) l->normal_damping_ratio = l->shear_damping_ratio = 0.0;
+  for (LinearContactParams* l : {&p.bonded_linear, &p.contact.of<LinearContactLaw>()})
+    l->normal_damping_ratio = l->shear_damping_ratio = 0.0;
   return p;
 }
 

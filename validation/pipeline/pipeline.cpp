@@ -19,6 +19,7 @@
 #include "demfem/common/data_files.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
+#include "demfem/dem/parameters.hpp"
 #include "demfem/fem/mpi.hpp"
 #include "demfem/meshing/sphere_report.hpp"
 #include "stages.hpp"
@@ -69,7 +70,7 @@ nlohmann::json modulus_calibration(const DemModelRun& dem, const nlohmann::json&
   j["dem_effective_modulus"] = dem.effective_modulus;
   j["stiffness_scale"] = scale;
   j["calibrated_moduli"] = nlohmann::json::object();
-  for (const char* key : {"bond_young_modulus", "bonded_young_modulus", "contact_young_modulus"})
+  for (const std::string& key : dem::modulus_keys())
     if (dem_parameters.contains(key) && dem_parameters[key].is_number())
       j["calibrated_moduli"][key] = scale * dem_parameters[key].get<double>();
   j["note"] = "every DEM modulus times stiffness_scale gives E_eff(DEM) = E_eff(FEM) with unchanged displacements";

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "demfem/dem/laws/contact_laws.hpp"
 #include "demfem/dem/laws/linear_contact.hpp"
 #include "demfem/dem/laws/parallel_bond.hpp"
 
@@ -24,8 +25,9 @@ struct EngineParams {
   ParallelBondParams bond;
   /// Linear group of the parallel-bond model (Table 1: mu = 0.577); kept by a bond after it breaks.
   LinearContactParams bonded_linear{2e6, 1.0, 0.577, 0.5, 0.5};
-  /// Linear contact model for sphere-wall contacts and contacts created during loading (Table 1: mu = 0).
-  LinearContactParams contact{2e6, 1.0, 0.0, 0.5, 0.5};
+  /// The contact law of sphere-wall contacts and of contacts created during loading, and every law's
+  /// parameters (contact_laws.hpp); the default is Table 1's linear contact (mu = 0).
+  ContactLaws contact;
   BondRule bond_rule = BondRule::kSolidNeck;
   double bond_gap = 0.1;               ///< surface_gap rule: pairs with surface gap <= this are bonded at the start
   double contact_reference_gap = 0.1;  ///< g_r: a new or wall contact is active while its gap <= g_r
@@ -105,5 +107,9 @@ nlohmann::json to_json(const DemParameters& params);
 
 /// Every accepted key, in documentation order.
 std::vector<std::string> parameter_keys();
+
+/// The keys of every modulus (the bond's, its linear group's and each contact law's): scaling them all by one
+/// factor scales every force (the validation's modulus calibration).
+std::vector<std::string> modulus_keys();
 
 }  // namespace demfem::dem

@@ -1,8 +1,8 @@
 #pragma once
 // The DEM peer scene of ../shared/research/dem-peer-scene.md: an SC or FCC lattice of equal spheres,
 // periodic in x and y, squeezed between a fixed bottom layer and a top layer moving down, with the
-// unbonded linear spring-dashpot + Coulomb contact, or (bonded) with a parallel bond on every initial
-// lattice contact. Used by the cross-check test and by bench/ (dem_peer.sh, dem_bonded.sh).
+// unbonded linear spring-dashpot + Coulomb contact (or Hertz-Mindlin), or (bonded) with a parallel bond on
+// every initial lattice contact. Used by the cross-check test and by bench/ (dem_peer.sh, dem_bonded.sh).
 #include <cstddef>
 #include <memory>
 #include <vector>
@@ -24,6 +24,9 @@ struct PeerSceneSpec {
   /// Parallel bonds (Table 1 defaults) on every initial lattice contact, the scene Yade's CohFrict runs in
   /// bench/dem/yade_bonded_fcc.py; false: the peers' unbonded contact law.
   bool bonded = false;
+  /// The unbonded contact: the peers' linear spring-dashpot, or Hertz-Mindlin with the materials of
+  /// bench/dem/peer_sc_hertz.liggghts (LIGGGHTS `model hertz tangential history`).
+  bool hertz = false;
 };
 
 /// The benchmark's published sizes: SC 34 x 34 x 35 spheres, FCC 22 x 22 x 21 unit cells; `bonded` as in

@@ -78,7 +78,7 @@ struct Bond {
   Vec3 contact_offset;
   Vec3 normal;                  ///< contact normal of the last step (carries the history with the plane)
   LinearSprings linear;         ///< from L, the radii and the masses
-  LinearHistory linear_history;
+  ContactHistory linear_history;
   BondSection section;  ///< from L and the radii
   BondHistory history;
 };
@@ -166,14 +166,16 @@ struct BondColumns {
   void set(std::size_t b, const Bond& bond);
 };
 
-/// A contact without a bond (formed during loading): linear model, springs fixed when it activates.
+/// A contact without a bond (formed during loading), under the engine's contact law (contact_laws.hpp).
 struct Contact {
   PairKey pair;
   std::uint8_t active = 0;
   double stiffness_length = 0;  ///< L of k = E A / L, fixed when the contact engages (0 while inactive)
   Vec3 normal;                  ///< contact normal of the last step
-  LinearSprings springs;        ///< from L, the radii and the masses
-  LinearHistory history;
+  /// What the stable step is estimated with (derived, not state): the law's tangent stiffnesses and dashpots at
+  /// the current overlap (a Hertz contact's at least at its stable_step_overlap).
+  ContactStiffness stiffness;
+  ContactHistory history;
 };
 
 /// The unbonded contacts, stored as the bonds are (BondColumns): springs follow from the stiffness length, the
@@ -221,8 +223,7 @@ struct WallContact {
   Vec3 contact_offset;
   double tie_normal_force = 0;  ///< the bond part, compression positive
   Vec3 bending_moment;          ///< of the bond part, on the sphere
-  LinearSprings springs;
-  LinearHistory history;
+  ContactHistory history;
 };
 
 /// Where and how a bond broke.
@@ -373,7 +374,13 @@ class DemSystem {
   template <bool kOffsetContacts>
   void bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt,
                  const BondStrength& strength);
-  void contact_pack(std::int32_t first, std::int32_t lo, std::int32_t hi, double increment_dt);
+  template <class Law>
+  void contact_pack(const typename Law::Params& law, std::int32_t first, std::int32_t lo, std::int32_t hi,
+                    double increment_dt);
+  /// One wall contact's force on its sphere under the law (a plate tie: the bonded linear group and its bond
+  /// part), adding it and its torque to the sphere's sums.
+  template <class Law>
+  Vec3 wall_contact_force(const typename Law::Params& law, WallContact& contact, double increment_dt);
   void prefetch_pieces(const std::vector<PairKey>& pairs, std::size_t first) const;
   double stable_limit() const;
   double stiffness_length(double radius_i, double radius_j, double distance) const;
@@ -381,7 +388,22 @@ class DemSystem {
   BondSection tie_section(const WallContact& contact) const {
     return make_bond_section(params_.bond, contact.area_radius, contact.stiffness_length);
   }
+  /// The linear group of a plate tie: a bonded contact's springs on the face's area radius and L.
+  LinearSprings tie_springs(const WallContact& contact) const {
+    return make_linear_springs(params_.bonded_linear, contact.area_radius, contact.stiffness_length,
+                               particles_.mass[static_cast<std::size_t>(contact.particle)]);
+  }
   double contact_mass(std::size_t i, std::size_t j) const;
+  /// The surface gap of a wall contact's sphere to its wall.
+  double wall_gap(const WallContact& contact) const;
+  /// What a law's springs follow from (ContactShapeT): a sphere pair with its stiffness length, a wall contact.
+  ContactShape contact_shape(const PairKey& key, double stiffness_length) const;
+  ContactShape wall_shape(const WallContact& contact) const;
+  /// The selected law's stiffness and energy of contact c, of wall contact w; and a sphere's stiffness on a
+  /// wall at no overlap, the floor of the stable step (stable_limit).
+  ContactStiffness contact_stiffness(const Contact& contact, double overlap) const;
+  ContactStiffness wall_stiffness(const WallContact& contact, double overlap) const;
+  double contact_energy(const ContactShape& shape, double overlap, const ContactHistory& history) const;
 
   EngineParams params_;
   Periodicity periodicity_;

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "demfem/common/error.hpp"
+#include "demfem/dem/laws/contact_law.hpp"
 #include "demfem/dem/laws/contact_motion.hpp"
 
 namespace demfem::dem {
@@ -56,13 +57,6 @@ LinearSpringsT<T> make_linear_springs(const LinearContactParams& p, const T& are
   return s;
 }
 
-/// Per-contact history: the linear shear force F_s^l on piece 2, in the current contact plane.
-template <class T>
-struct LinearHistoryT {
-  Vec3T<T> shear_force;
-};
-using LinearHistory = LinearHistoryT<double>;
-
 /// Viscous dashpots F^d = -c_n v_n n - c_s v_s on piece 2 (PFC dp_mode 0, dem-model.md §1.4); they act
 /// while the linear part is active and, for a bonded contact, while the bond is intact.
 template <class T>
@@ -80,7 +74,7 @@ Vec3T<T> linear_dashpot_force(const LinearSpringsT<T>& s, const ContactMotionT<T
 /// The slip branch is a per-lane select: lanes that do not slip keep their trial force bit for bit.
 template <class T>
 Vec3T<T> linear_contact_step(const LinearContactParams& p, const LinearSpringsT<T>& s, const T& overlap,
-                             LinearHistoryT<T>& h, const ContactMotionT<T>& m) {
+                             ContactHistoryT<T>& h, const ContactMotionT<T>& m) {
   const T normal_force = select(overlap > 0.0, s.kn * overlap, T(0.0));
   Vec3T<T> shear = carry_into_contact_plane(h.shear_force, m) - (s.ks * m.dt) * m.shear_velocity;
   const T normal_dashpot = -s.cn * m.normal_velocity;
@@ -105,11 +99,42 @@ Vec3T<T> linear_contact_step(const LinearContactParams& p, const LinearSpringsT<
 }
 
 /// Strain energy stored in the linear springs.
-inline double linear_contact_energy(const LinearSprings& s, double normal_force, const LinearHistory& h) {
+inline double linear_contact_energy(const LinearSprings& s, double normal_force, const ContactHistory& h) {
   double e = 0;
   if (s.kn > 0) e += 0.5 * normal_force * normal_force / s.kn;
   if (s.ks > 0) e += 0.5 * norm2(h.shear_force) / s.ks;
   return e;
 }
+
+/// The linear law as a contact law (contact_law.hpp): k_n = E pi a^2 / L, constant in the overlap.
+struct LinearContactLaw {
+  static constexpr const char* kName = "linear";
+  static constexpr const char* kKeyPrefix = "contact";
+  using Params = LinearContactParams;
+  template <class T>
+  using Springs = LinearSpringsT<T>;
+
+  static std::vector<LawField<Params>> fields() {
+    return {{"young_modulus", &Params::young_modulus, true},
+            {"stiffness_ratio", &Params::stiffness_ratio},
+            {"friction", &Params::friction}};
+  }
+  template <class T>
+  static Springs<T> springs(const Params& p, const ContactShapeT<T>& shape) {
+    return make_linear_springs(p, shape.area_radius, shape.stiffness_length, shape.contact_mass);
+  }
+  template <class T>
+  static Vec3T<T> step(const Params& p, const Springs<T>& s, const T& overlap, ContactHistoryT<T>& h,
+                       const ContactMotionT<T>& m) {
+    return linear_contact_step(p, s, overlap, h, m);
+  }
+  static ContactStiffness stiffness(const Params&, const LinearSprings& s, double /*overlap*/) {
+    return {s.kn, s.ks, s.cn, s.cs};
+  }
+  static double energy(const Params&, const LinearSprings& s, double overlap, const ContactHistory& h) {
+    return linear_contact_energy(s, s.kn * overlap, h);
+  }
+  static double wave_modulus(const Params& p) { return p.young_modulus; }
+};
 
 }  // namespace demfem::dem
