@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 #ifdef _OPENMP
@@ -12,6 +13,7 @@
 #endif
 
 #include "demfem/common/bond_network.hpp"
+#include "demfem/common/case_table.hpp"
 #include "demfem/common/cli_checks.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
@@ -39,16 +41,18 @@ int run_dem(const DemOptions& o) {
   CompressionRequest request;
   request.spheres = read_spheres_csv(o.spheres);
   if (!o.network.empty()) request.network = read_bond_network_csv(o.network, request.spheres.size());
-  if (!o.case_file.empty()) load_case_parameters(request.params, o.case_file);
+  const std::optional<CaseDocument> case_document =
+      o.case_file.empty() ? std::nullopt : std::optional<CaseDocument>(std::in_place, o.case_file);
+  if (case_document) read_dem_table(request.params, *case_document);
   apply_overrides(request.params, o.overrides);
   request.target_strain = o.strain_to;
   request.record_strains = o.record_strains;
   if (!o.points.empty()) {
     request.control_points = read_control_points(o.points);
-  } else if (!o.case_file.empty()) {  // the case's [points] table (DESIGN.md §2)
-    for (const NamedPoint& p : load_case_points(o.case_file)) {
-      request.control_points.push_back({p.x, p.y, p.z});
-      request.control_point_names.push_back(p.name);
+  } else if (case_document) {  // the case's [points] table (DESIGN.md §2)
+    for (const CasePoint& p : read_case_points(*case_document)) {
+      request.control_points.push_back({p.xyz[0], p.xyz[1], p.xyz[2]});
+      request.control_point_names.push_back(p.id);
     }
   }
   request.out_dir = o.out;

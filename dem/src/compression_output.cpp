@@ -78,6 +78,29 @@ void CompressionRun::write_frame(double strain_label) {
   frames_.emplace_back(strain_label, name);
 }
 
+ModulusMeasure CompressionRun::modulus() const {
+  const CompressionParams& loading = request_.params.compression;
+  ModulusMeasure m;
+  m.strain_from = std::isnan(loading.modulus_strain_from) ? 0.25 * request_.target_strain : loading.modulus_strain_from;
+  m.strain_to = std::isnan(loading.modulus_strain_to) ? 0.75 * request_.target_strain : loading.modulus_strain_to;
+  m.from_held_records = loading.record_hold;
+  if (!(finished_ && m.strain_to <= strain())) return m;
+  // With held records the stresses come from the equilibrium states at the records (and the unloaded start),
+  // interpolated linearly in strain between them; the rows in between carry the transients of each restart.
+  std::vector<StressStrainRow> equilibria;
+  if (loading.record_hold) {
+    equilibria.push_back(rows_.front());
+    for (const RecordState& r : record_states_) {
+      StressStrainRow row;
+      row.strain = r.strain;
+      row.stress_zz = r.stress_zz;
+      equilibria.push_back(row);
+    }
+  }
+  m.value = two_point_modulus(loading.record_hold ? equilibria : rows_, m.strain_from, m.strain_to);
+  return m;
+}
+
 nlohmann::json CompressionRun::summary() const {
   const DemSystem& s = *system_;
   nlohmann::json j = run_info();
@@ -100,27 +123,13 @@ nlohmann::json CompressionRun::summary() const {
   j["final_strain"] = strain();
   j["record_strains"] = record_strains_;
   j["finished"] = finished_;
-  const CompressionParams& loading = request_.params.compression;
-  const double from =
-      std::isnan(loading.modulus_strain_from) ? 0.25 * request_.target_strain : loading.modulus_strain_from;
-  const double to = std::isnan(loading.modulus_strain_to) ? 0.75 * request_.target_strain : loading.modulus_strain_to;
-  j["modulus"] = {{"strain_from", from}, {"strain_to", to}, {"formula", "(stress2 - stress1) / (strain2 - strain1)"}};
-  // With held records the stresses come from the equilibrium states at the records (and the unloaded start),
-  // interpolated linearly in strain between them; the rows in between carry the transients of each restart.
-  std::vector<StressStrainRow> equilibria;
-  if (loading.record_hold) {
-    equilibria.push_back(rows_.front());
-    for (const RecordState& r : record_states_) {
-      StressStrainRow row;
-      row.strain = r.strain;
-      row.stress_zz = r.stress_zz;
-      equilibria.push_back(row);
-    }
-  }
-  j["modulus"]["from"] = loading.record_hold ? "held records" : "stress_strain.csv rows";
-  j["modulus"]["value"] = finished_ && to <= strain()
-                              ? nlohmann::json(two_point_modulus(loading.record_hold ? equilibria : rows_, from, to))
-                              : nlohmann::json(nullptr);
+  const ModulusMeasure modulus = this->modulus();
+  j["modulus"] = {{"strain_from", modulus.strain_from},
+                  {"strain_to", modulus.strain_to},
+                  {"formula", "(stress2 - stress1) / (strain2 - strain1)"},
+                  {"from", modulus.from_held_records ? "held records" : "stress_strain.csv rows"},
+                  {"value", modulus.value ? nlohmann::json(*modulus.value) : nlohmann::json(nullptr)}};
+  const double from = modulus.strain_from, to = modulus.strain_to;
   // Quasi-static index: kinetic / elastic energy, worst over the modulus window and at the end. (Early in the
   // run the affine velocity field alone makes it large: KE/E ~ (target/strain)^2 / (3 transit_times^2).)
   // No row in the window (a run too short for its rows): null, not a reassuring 0.

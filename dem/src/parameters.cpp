@@ -7,7 +7,7 @@
 #include <functional>
 #include <sstream>
 
-#include "demfem/common/case_tables.hpp"
+#include "demfem/common/case_table.hpp"
 #include "demfem/common/error.hpp"
 
 namespace demfem::dem {
@@ -202,15 +202,6 @@ const Key& find_key(const std::string& name) {
   throw InputError(fmt::format("unknown dem parameter '{}'", name));
 }
 
-toml::table parse_case(const std::string& case_path) {
-  try {
-    return toml::parse_file(case_path);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream where;
-    where << e.source().begin;
-    throw InputError(fmt::format("{}: {} ({})", case_path, e.description(), where.str()));
-  }
-}
 
 }  // namespace
 
@@ -278,43 +269,20 @@ void apply_overrides(DemParameters& params, const std::vector<std::string>& assi
   }
 }
 
-void load_case_parameters(DemParameters& params, const std::string& case_path) {
-  const toml::table table = parse_case(case_path);
-  std::vector<std::string> entries;
-  for (const auto& [name, node] : table) entries.emplace_back(name.str());
-  check_case_entries(entries, case_path);
-  const toml::node* dem = table.get("dem");
+void read_dem_table(DemParameters& params, const CaseDocument& document) {
+  const toml::table* dem = document.table("dem");
   if (!dem) return;
-  const toml::table* dem_table = dem->as_table();
-  if (!dem_table) throw InputError(fmt::format("{}: [dem] must be a table", case_path));
-  for (const auto& [name, node] : *dem_table) {
+  for (const auto& [name, node] : *dem) {
     try {
       find_key(std::string(name.str())).set(params, node);
     } catch (const InputError& e) {
-      throw InputError(fmt::format("{}: {}", case_path, e.what()));
+      throw InputError(fmt::format("{}: {}", document.path(), e.what()));
     }
   }
 }
 
-std::vector<NamedPoint> load_case_points(const std::string& case_path) {
-  const toml::table table = parse_case(case_path);
-  std::vector<NamedPoint> points;
-  const toml::node* section = table.get("points");
-  if (!section) return points;
-  if (!section->as_table()) throw InputError(fmt::format("{}: [points] must be a table", case_path));
-  for (const auto& [name, node] : *section->as_table()) {
-    const toml::array* xyz = node.as_array();
-    double v[3];
-    bool ok = xyz && xyz->size() == 3;
-    for (std::size_t a = 0; ok && a < 3; ++a) {
-      const auto value = xyz->get(a)->value<double>();
-      ok = value.has_value() && std::isfinite(*value);
-      if (ok) v[a] = *value;
-    }
-    if (!ok) throw InputError(fmt::format("{}: point {} must be [x, y, z] with finite numbers", case_path, name.str()));
-    points.push_back({std::string(name.str()), v[0], v[1], v[2]});
-  }
-  return points;
+void load_case_parameters(DemParameters& params, const std::string& case_path) {
+  read_dem_table(params, CaseDocument(case_path));
 }
 
 nlohmann::json to_json(const DemParameters& params) {
@@ -329,9 +297,9 @@ std::vector<std::string> parameter_keys() {
   return names;
 }
 
-std::vector<std::string> modulus_keys() {
+std::vector<std::string> modulus_keys(const DemParameters& params) {
   std::vector<std::string> names = {"bond_young_modulus", "bonded_young_modulus"};
-  ContactLaws{}.for_each([&](auto law, const auto&) {
+  params.engine.contact.visit([&](auto law, const auto&) {
     using Law = decltype(law);
     for (const auto& field : Law::fields())
       if (field.modulus) names.push_back(std::string(Law::kKeyPrefix) + "_" + field.key);

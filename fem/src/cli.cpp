@@ -1,16 +1,17 @@
 // `demfem fem MESH.msh|IMAGE --case CASE.toml --strains ... --points ... --out DIR` (issue 4), and
-// the `[points]` table of case files (`[fem]` is read by case_table.cpp). No deal.II header here.
+// a case's `[points]`, `[fem]` (case_table.cpp) and `[mesh]` tables, read from one CaseDocument. No deal.II header here.
 #include "demfem/fem/cli.hpp"
 
 #include <mpi.h>
 
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
-#include <toml++/toml.h>
 
+#include "demfem/common/case_table.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/fem/case_table.hpp"
@@ -22,37 +23,6 @@
 
 namespace demfem::fem {
 namespace {
-
-struct NamedPoint {
-  std::string name;
-  std::array<double, 3> xyz{};
-};
-
-std::array<double, 3> point_from_toml(const std::string& where, const toml::node& node) {
-  const toml::array* a = node.as_array();
-  if (a == nullptr || a->size() != 3) throw InputError(fmt::format("{} must be an array [x, y, z]", where));
-  std::array<double, 3> p{};
-  for (std::size_t c = 0; c < 3; ++c) {
-    const auto v = (*a)[c].value<double>();
-    if (!v) throw InputError(fmt::format("{} must hold numbers", where));
-    p[c] = *v;
-  }
-  return p;
-}
-
-/// Reads `[points]` (name = [x, y, z]) and `[fem]` of a case file into the problem.
-void load_case(const std::string& path, Problem& problem, std::vector<NamedPoint>& points, bool& vtu) {
-  toml::table table;
-  try {
-    table = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("case {}: {}", path, e.description()));
-  }
-  if (const toml::table* named = table["points"].as_table())
-    for (const auto& [name, value] : *named)
-      points.push_back({std::string(name.str()), point_from_toml(fmt::format("case {}: points.{}", path, name.str()), value)});
-  load_fem_table(path, problem, vtu);
-}
 
 bool ends_with(const std::string& s, const std::string& tail) {
   return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
@@ -94,9 +64,14 @@ void add_commands(CLI::App& app, int& exit_code) {
     const double t0 = wall_seconds();
 
     Problem problem;
-    std::vector<NamedPoint> points;
+    std::vector<CasePoint> points;
     bool vtu = true;
-    if (!args->case_path.empty()) load_case(args->case_path, problem, points, vtu);
+    const std::optional<CaseDocument> case_document =
+        args->case_path.empty() ? std::nullopt : std::optional<CaseDocument>(std::in_place, args->case_path);
+    if (case_document) {
+      points = read_case_points(*case_document);
+      read_fem_table(*case_document, problem, vtu);
+    }
     if (!args->strains.empty()) problem.strains = args->strains;
     if (args->degree != 0) problem.degree = args->degree;
     if (!args->boundary.empty()) problem.loading = loading_from_name(args->boundary);
@@ -128,7 +103,7 @@ void add_commands(CLI::App& app, int& exit_code) {
         args->image.path = args->input;
         const meshing::CleanedSolid cleaned = args->image.clean(args->image.read());
         meshing::ImageMeshOptions options;
-        if (!args->case_path.empty()) meshing::load_mesh_options(options, args->case_path);
+        if (case_document) meshing::read_mesh_table(options, *case_document);
         meshing::ImageMeshReport report;
         mesh = meshing::mesh_image(cleaned.image, options, &report);
         mesh_json = {{"source", args->input},
@@ -150,7 +125,7 @@ void add_commands(CLI::App& app, int& exit_code) {
       json["mesh"]["quality"] = meshing::to_json(meshing::mesh_quality(mesh));
       json["stage_s"]["mesh_s"] = mesh_s;
       json["wall_s"] = wall_seconds() - t0;
-      for (std::size_t i = 0; i < points.size(); ++i) json["points"][i]["id"] = points[i].name;
+      for (std::size_t i = 0; i < points.size(); ++i) json["points"][i]["id"] = points[i].id;
       write_json(args->out + "/fem.json", json);
       std::cout << fmt::format("fem: {} cells, {} DoFs (P{}, {}), {} ranks: {} iterations, E_eff = {:.6g} ({:.6f} E), {:.2f} s -> {}\n",
                                result.cells, result.dofs, result.degree, loading_name(result.loading), result.ranks,

@@ -124,9 +124,9 @@ TEST(HertzMindlin, IsSelectedAndCheckedThroughTheDemKeys) {
   set_parameter(params, "hertz_poisson_ratio", "0.5");
   EXPECT_THROW(params.engine.validate(), InputError);
   EXPECT_THROW(set_parameter(params, "contact_law", "\"jkr\""), InputError);
-  const std::vector<std::string> moduli = modulus_keys();
-  EXPECT_NE(std::find(moduli.begin(), moduli.end(), "hertz_young_modulus"), moduli.end());
-  EXPECT_NE(std::find(moduli.begin(), moduli.end(), "contact_young_modulus"), moduli.end());
+  // The moduli the calibration scales: the bond's, its linear group's and the selected law's only.
+  const std::vector<std::string> moduli = modulus_keys(params);
+  EXPECT_EQ(moduli, (std::vector<std::string>{"bond_young_modulus", "bonded_young_modulus", "hertz_young_modulus"}));
 }
 
 }  // namespace

@@ -144,7 +144,7 @@ TEST_F(DemInputs, CaseSuppliesParametersAndNamedControlPoints) {
   EXPECT_EQ(read_json((dir_ / "out" / "run.json").string())["parameters"]["stress_rows"], 9);
   const std::string bad = write("bad.toml", "[points]\nP1 = [0.5, 0.5]\n");
   EXPECT_EQ(demfem_dem(spheres + " --case " + bad + " --strain-to 0.01", message), kExitBadInput);
-  EXPECT_NE(message.find("point P1 must be [x, y, z]"), std::string::npos) << message;
+  EXPECT_NE(message.find("points.P1 needs three coordinates [x, y, z]"), std::string::npos) << message;
 }
 
 TEST(DemParameters, LibraryRejectsBadValues) {

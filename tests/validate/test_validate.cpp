@@ -236,7 +236,12 @@ TEST(Validate, BadCaseFilesExitWithTwo) {
                                      {"[fem]\ndegree = 3\n", "degree"},
                                      {"[fem]\ndegree = \"two\"\n", "fem.degree"},
                                      {"[fem]\nvtu = 1\n", "must be true or false"},
-                                     {"[mesh]\nexude = 1\n", "mesh.exude must be true or false"}}) {
+                                     {"[mesh]\nexude = 1\n", "mesh.exude must be true or false"},
+                                     // Keys the run sets from [loading] and the image box would be dropped: refused.
+                                     {"[dem]\nplates = \"clamped\"\n", "dem.plates is set by the validate run"},
+                                     {"[dem]\ntop_wall = 50\n", "dem.top_wall is set by the validate run"},
+                                     {"[fem]\nstrains = [0.01]\n", "fem.strains is set by the validate run"},
+                                     {"[fem]\nboundary = \"clamped\"\n", "fem.boundary is set by the validate run"}}) {
     fs::remove_all(dir / "out");
     bad(geometry + table, words);
     EXPECT_FALSE(fs::exists(dir / "out" / "dem")) << table;

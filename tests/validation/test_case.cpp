@@ -102,7 +102,7 @@ TEST(Case, PointInPoreMovesToTheNearestSolidVoxel) {
 }
 
 TEST(Case, BadCaseFilesNameTheProblem) {
-  EXPECT_NE(error_of("colour = 3\n" + std::string(kMinimal)).find("unknown key colour"), std::string::npos);
+  EXPECT_NE(error_of("colour = 3\n" + std::string(kMinimal)).find("unknown table or key [colour]"), std::string::npos);
   EXPECT_NE(error_of(std::string(kMinimal) + "[spheres]\nepsilon = 0.9\n").find("unknown key spheres.epsilon"), std::string::npos);
   EXPECT_NE(error_of(std::string(kMinimal) + "[spheres]\neps = nan\n").find("eps"), std::string::npos);
   EXPECT_NE(error_of(std::string(kMinimal) + "[spheres]\neps = -1\n").find("eps"), std::string::npos);

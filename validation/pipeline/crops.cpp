@@ -146,8 +146,7 @@ void write_crops_csv(const std::string& path, const std::vector<CropRun>& runs, 
 int validate_crops(const ValidateOptions& options) {
   const bool root = fem::MpiSession::rank() == 0;
   const double t_start = wall_seconds();
-  std::string resolved;
-  const Case c = resolve_case(options, resolved);
+  const RunCase c = resolve_case(options);
   if (c.geometry.source != GeometrySpec::Source::kFile)
     throw InputError(fmt::format("--crops needs a case whose [geometry] is an image file; {} is generated", c.name));
   const CropsSpec& spec = c.crops;
@@ -239,7 +238,7 @@ int validate_crops(const ValidateOptions& options) {
   }
   summary["status"] = status;
   summary["wall_s"] = wall_seconds() - t_start;
-  nlohmann::json run = validate_run_info(options, resolved);
+  nlohmann::json run = validate_run_info(options, c.resolved_path);
   summary["run"] = run;
   write_json(options.out_dir + "/crops.json", summary);
   write_crops_csv(options.out_dir + "/crops.csv", runs, spec.size);

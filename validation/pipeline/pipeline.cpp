@@ -41,16 +41,15 @@ std::vector<std::size_t> section_strains(const std::vector<double>& strains) {
 }
 
 /// section_uz.csv: u_z on the section plane, DEM above FEM.
-void write_section_csv(const std::string& path, const Case& c, const Sample& sample, const PointSeries& dem, const PointSeries& fem) {
+void write_section_csv(const std::string& path, const Case& c, const PointDisplacements& dem, const PointDisplacements& fem) {
   std::ofstream section(path);
   if (!section) throw RunError("cannot write " + path);
   section << "model,strain,x,y,z,uz\n";
-  const std::size_t first = sample.control_points.size();
   for (std::size_t s : section_strains(c.loading.strains))
     for (const auto& [model, u] : {std::pair{"DEM", &dem}, std::pair{"FEM", &fem}})
-      for (std::size_t q = 0; q < sample.section_points.size(); ++q) {
-        const auto& x = sample.section_points[q];
-        section << fmt::format("{},{},{},{},{},{}\n", model, c.loading.strains[s], x[0], x[1], x[2], (*u)[first + q][s][2]);
+      for (std::size_t q = 0; q < u->xyz.size(); ++q) {
+        const auto& x = u->xyz[q];
+        section << fmt::format("{},{},{},{},{},{}\n", model, c.loading.strains[s], x[0], x[1], x[2], u->u[q][s][2]);
       }
 }
 
@@ -58,7 +57,7 @@ void write_section_csv(const std::string& path, const Case& c, const Sample& sam
 /// scales every force and, with the loading rate and time step both set from the stiffness and the damping
 /// given as critical ratios, leaves the quasi-static displacement history unchanged: the calibration is
 /// exact, and the displacement comparison does not depend on it (DESIGN.md §5 note).
-nlohmann::json modulus_calibration(const DemModelRun& dem, const nlohmann::json& dem_parameters, double fem_modulus) {
+nlohmann::json modulus_calibration(const DemModelRun& dem, const dem::DemParameters& dem_parameters, double fem_modulus) {
   nlohmann::json j;
   j["fem_effective_modulus"] = fem_modulus;
   if (!std::isfinite(dem.effective_modulus) || dem.effective_modulus <= 0) {
@@ -70,9 +69,8 @@ nlohmann::json modulus_calibration(const DemModelRun& dem, const nlohmann::json&
   j["dem_effective_modulus"] = dem.effective_modulus;
   j["stiffness_scale"] = scale;
   j["calibrated_moduli"] = nlohmann::json::object();
-  for (const std::string& key : dem::modulus_keys())
-    if (dem_parameters.contains(key) && dem_parameters[key].is_number())
-      j["calibrated_moduli"][key] = scale * dem_parameters[key].get<double>();
+  const nlohmann::json parameters = dem::to_json(dem_parameters);
+  for (const std::string& key : dem::modulus_keys(dem_parameters)) j["calibrated_moduli"][key] = scale * parameters[key].get<double>();
   j["note"] = "every DEM modulus times stiffness_scale gives E_eff(DEM) = E_eff(FEM) with unchanged displacements";
   return j;
 }
@@ -127,8 +125,7 @@ int validate_case(const ValidateOptions& options) {
   const bool root = fem::MpiSession::rank() == 0;
   const double t_start = wall_seconds();
   const std::string& out = options.out_dir;
-  std::string resolved;
-  const Case c = resolve_case(options, resolved);
+  const RunCase c = resolve_case(options);
   const std::vector<double>& strains = c.loading.strains;
   nlohmann::json stage_s;
 
@@ -161,17 +158,17 @@ int validate_case(const ValidateOptions& options) {
         threads = {&fem_done, std::max(1, procs - 1 - others), std::max(1, procs - others)};
       }
 #endif
-      dem = run_dem_model(c, resolved, case_sphere_model(c, sample, sphere_model), sample, out + "/dem", dem_window, threads);
+      dem = run_dem_model(c, case_sphere_model(c, sample, sphere_model), sample, out + "/dem", dem_window, threads);
     });
 
   // FEM at the same strains and points (every rank), then the reference's own error, refined until it is
   // converged to a tenth of the tolerance or the case's budget runs out (search_reference).
-  FemModelRun case_mesh_fem = solve_fem_model(c, resolved, mesh_sample(sample, scaled_mesh_options(resolved, 1.0)), 0,
+  FemModelRun case_mesh_fem = solve_fem_model(c, mesh_sample(sample, scaled_mesh_options(c, 1.0)), 0,
                                               sample.evaluation_points(), out + "/fem", /*find_self_contact=*/true);
   stage_s["mesh"] = case_mesh_fem.mesh_s;
   stage_s["fem"] = case_mesh_fem.fem_s;
   const double t_search = wall_seconds();
-  const ReferenceSearch search = search_reference(c, resolved, sample, std::move(case_mesh_fem));
+  const ReferenceSearch search = search_reference(c, sample, std::move(case_mesh_fem));
   if (search.checked) stage_s["reference_check"] = wall_seconds() - t_search;
   const FemModelRun& fem = search.fem();
   fem_done = true;
@@ -193,12 +190,14 @@ int validate_case(const ValidateOptions& options) {
     window_end = pre_contact_window_end(c, dem.pore_closing_strain, fem.self_contact ? fem.self_contact->strain : -1);
     metrics = compare(dem_u, fem_u, window_end);
     metrics.contact_onset_strain = dem.pore_closing_strain;
+    const PointDisplacements dem_section = section_point_displacements(c, sample, dem.u);
+    const PointDisplacements fem_section = section_point_displacements(c, sample, fem.u);
     if (!sample.section_points.empty()) {
-      section_metrics = compare(section_point_displacements(c, sample, dem.u), section_point_displacements(c, sample, fem.u), window_end);
+      section_metrics = compare(dem_section, fem_section, window_end);
       section_metrics.contact_onset_strain = dem.pore_closing_strain;
     }
     write_displacements_csv(out + "/displacements.csv", dem_u, fem_u);
-    write_section_csv(out + "/section_uz.csv", c, sample, dem.u, fem.u);
+    write_section_csv(out + "/section_uz.csv", c, dem_section, fem_section);
     auto judge = [&](const char* name, double value, double limit) {
       if (limit < 0) return;
       judged[name] = {{"value", value}, {"limit", limit}, {"pass", value <= limit}};
@@ -213,10 +212,10 @@ int validate_case(const ValidateOptions& options) {
   // Bonds on the solid's necks take their sections and the plates' faces from the voxel solid itself, so until
   // pores close the DEM's geometry is that solid and there is nothing to split off.
   nlohmann::json split = nullptr;
-  const bool neck_bonds = root && dem.summary["parameters"].value("bond_rule", "") == "solid_neck";
+  const bool neck_bonds = root && c.dem.engine.bond_rule == dem::BondRule::kSolidNeck;
   if (fem::broadcast_flag((options.split || (judged_any && !pass)) && !neck_bonds)) {
     const double t_split = wall_seconds();
-    split = sphere_union_split(c, resolved, sample, dem, dem_u, fem_u, window_end);
+    split = sphere_union_split(c, sample, dem, dem_u, fem_u, window_end);
     stage_s["split"] = wall_seconds() - t_split;
   } else if (neck_bonds && (options.split || (judged_any && !pass))) {
     split = {{"applies", false},
@@ -265,7 +264,7 @@ int validate_case(const ValidateOptions& options) {
                     {"discretisation_error", reference_error},
                     {"vtu_mesh_scale", 1.0},
                     {"self_contact", self_contact_json(fem)}};
-  summary["modulus"] = modulus_calibration(dem, dem.summary["parameters"], fem.result.effective_modulus);
+  summary["modulus"] = modulus_calibration(dem, c.dem, fem.result.effective_modulus);
   summary["metrics"] = to_json(metrics);
   // The same figures over the section plane's solid voxels: a field where the control points are a sample of
   // four, so a point in a thin feature does not decide what the user reads about the whole model.
@@ -284,7 +283,7 @@ int validate_case(const ValidateOptions& options) {
   summary["stages_note"] = "spheres + dem run on their own thread while mesh, fem and reference_check run";
   summary["wall_s"] = wall_seconds() - t_start;
   write_json(out + "/summary.json", summary);
-  nlohmann::json run = validate_run_info(options, resolved);
+  nlohmann::json run = validate_run_info(options, c.resolved_path);
   run["dem"] = dem.summary;
   run["fem"] = fem_json;
   run["spheres"] = dem.sphere_stats;
@@ -295,7 +294,7 @@ int validate_case(const ValidateOptions& options) {
   draw_plot("plot_validation.py", {out});
 
   std::cout << fmt::format("\n{}: DEM {} spheres, {} steps | FEM {} cells, {} DoFs (P{})\n", c.name, dem.spheres,
-                           dem.summary["steps"].get<long long>(), fem.result.cells, fem.result.dofs, fem.result.degree);
+                           dem.steps, fem.result.cells, fem.result.dofs, fem.result.degree);
   std::cout << fmt::format("{:>6} {:>8} {:>10} {:>10}\n", "point", "strain", "DEM u_z", "FEM u_z");
   for (std::size_t p = 0; p < dem_u.ids.size(); ++p)
     std::cout << fmt::format("{:>6} {:>8.4f} {:>10.4f} {:>10.4f}\n", dem_u.ids[p], strains.back(), dem_u.u[p].back()[2],

@@ -11,6 +11,7 @@
 #include <omp.h>
 #endif
 
+#include "demfem/common/case_table.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/dem/compression.hpp"
@@ -18,6 +19,7 @@
 #include "demfem/fem/case_table.hpp"
 #include "demfem/fem/mpi.hpp"
 #include "demfem/meshing/fidelity.hpp"
+#include "demfem/meshing/image_mesher.hpp"
 #include "demfem/meshing/solid_network.hpp"
 #include "demfem/meshing/sphere_report.hpp"
 #include "demfem/validation/resolved_case.hpp"
@@ -46,21 +48,19 @@ std::vector<std::array<double, 3>> section_samples(const meshing::VoxelImage& so
 
 constexpr double kValidationRelativeTolerance = 1e-6;
 
-/// The FEM problem of the case: its [fem] table, the case's loading and strains, `degree` when above 0.
-fem::Problem fem_problem(const Case& c, const std::string& resolved_case, int degree, bool& vtu) {
-  fem::Problem problem;
-  // The comparison reads displacements to a thousandth of its tolerance at best, so the CG stops at a relative
-  // residual of 1e-6 (fem.relative_tolerance overrides): on a 100^3 Berea crop (383k P2 DoFs) the control-point
-  // displacements moved by 2e-6 relative against 1e-8, and CG took 77 iterations instead of 113.
-  problem.solver.relative_tolerance = kValidationRelativeTolerance;
-  fem::load_fem_table(resolved_case, problem, vtu);
-  if (degree > 0) problem.degree = degree;
-  problem.loading = fem::loading_from_name(c.loading.boundary);
-  problem.strains.clear();
-  for (double s : c.loading.strains)
-    if (s > 0) problem.strains.push_back(s);
-  if (problem.strains.empty()) throw InputError("loading.strains needs at least one strain above 0");
-  return problem;
+/// Keys of the module tables that a validate run sets from [loading] and the sample: a case that sets them too
+/// would be overridden without a word, so it is refused.
+void refuse_keys_the_loading_sets(const CaseDocument& document) {
+  for (const auto& [table, keys] : {std::pair{"dem", std::vector<const char*>{"plates", "top_wall", "bottom_wall"}},
+                                    std::pair{"fem", std::vector<const char*>{"boundary", "strains"}}}) {
+    const toml::table* t = document.table(table);
+    if (!t) continue;
+    for (const char* key : keys)
+      if (t->contains(key))
+        throw InputError(fmt::format("{}: {}.{} is set by the validate run ([loading] boundary and strains, the plates at "
+                                     "the image box): remove it",
+                                     document.path(), table, key));
+  }
 }
 
 }  // namespace
@@ -72,27 +72,50 @@ std::vector<std::array<double, 3>> Sample::evaluation_points() const {
   return points;
 }
 
-Case resolve_case(const ValidateOptions& options, std::string& resolved_path) {
+PointSeries Sample::control_series(const PointSeries& u) const {
+  return PointSeries(u.begin(), u.begin() + std::ptrdiff_t(control_points.size()));
+}
+
+PointSeries Sample::section_series(const PointSeries& u) const {
+  const auto first = u.begin() + std::ptrdiff_t(control_points.size());
+  return PointSeries(first, first + std::ptrdiff_t(section_points.size()));
+}
+
+RunCase resolve_case(const ValidateOptions& options) {
 #ifdef _OPENMP
   if (options.threads > 0) omp_set_num_threads(options.threads);
 #endif
-  resolved_path = options.out_dir + "/case.resolved.toml";
+  const std::string resolved_path = options.out_dir + "/case.resolved.toml";
   if (fem::MpiSession::rank() == 0) {
     ensure_directory(options.out_dir);
     write_resolved_case(options.case_path, options.quick, options.overrides, resolved_path);
   }
   fem::on_root_then_share([] {});  // the resolved case exists before any rank reads it
   try {
-    Case c = load_case(resolved_path);
     // Every table is read and checked before the first model runs: a bad [fem] or [mesh] value is not
     // reported after the whole DEM has run (each reader throws InputError naming its key).
-    dem::DemParameters dem_params;
-    dem::load_case_parameters(dem_params, resolved_path);
-    dem_params.engine.validate();
-    dem_params.compression.validate();
-    scaled_mesh_options(resolved_path, 1.0);
-    bool vtu = true;
-    fem::check_problem(fem_problem(c, resolved_path, 0, vtu));
+    const CaseDocument document(resolved_path);
+    RunCase c;
+    static_cast<Case&>(c) = load_case(document);
+    c.resolved_path = resolved_path;
+    refuse_keys_the_loading_sets(document);
+    dem::read_dem_table(c.dem, document);
+    // The FEM's plate condition (DESIGN.md §5): frictionless walls, or the spheres on the plates held by them.
+    c.dem.compression.plates = c.loading.boundary == "clamped" ? dem::Plates::kClamped : dem::Plates::kRoller;
+    c.dem.engine.validate();
+    c.dem.compression.validate();
+    meshing::read_mesh_table(c.mesh, document);
+    // The comparison reads displacements to a thousandth of its tolerance at best, so the CG stops at a relative
+    // residual of 1e-6 (fem.relative_tolerance overrides): on a 100^3 Berea crop (383k P2 DoFs) the control-point
+    // displacements moved by 2e-6 relative against 1e-8, and CG took 77 iterations instead of 113.
+    c.fem.solver.relative_tolerance = kValidationRelativeTolerance;
+    fem::read_fem_table(document, c.fem, c.fem_vtu);
+    c.fem.loading = fem::loading_from_name(c.loading.boundary);
+    c.fem.strains.clear();
+    for (double s : c.loading.strains)
+      if (s > 0) c.fem.strains.push_back(s);
+    if (c.fem.strains.empty()) throw InputError("loading.strains needs at least one strain above 0");
+    fem::check_problem(c.fem);
     return c;
   } catch (const InputError& e) {
     // The readers name the file they read; the user wrote the case file and the --set values, and a
@@ -104,7 +127,6 @@ Case resolve_case(const ValidateOptions& options, std::string& resolved_path) {
     throw InputError(message);
   }
 }
-
 
 nlohmann::json validate_run_info(const ValidateOptions& options, const std::string& resolved_path) {
   nlohmann::json run = run_info();
@@ -162,7 +184,7 @@ meshing::SphereModelParams case_sphere_model(const Case& c, const Sample& sample
   return choice.params;
 }
 
-DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const meshing::SphereModelParams& params,
+DemModelRun run_dem_model(const RunCase& c, const meshing::SphereModelParams& params,
                           const Sample& sample, const std::string& out_dir, double modulus_window_end, const DemThreads& threads) {
   DemModelRun outcome;
   outcome.sphere_params = params;
@@ -179,7 +201,7 @@ DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const
   t = wall_seconds();
   dem::CompressionRequest request;
   request.spheres = spheres.spheres;
-  dem::load_case_parameters(request.params, resolved_case);
+  request.params = c.dem;
   const std::vector<std::array<double, 3>> points = sample.evaluation_points();
   if (request.params.engine.bond_rule == dem::BondRule::kSolidNeck) {
     const meshing::SolidPartition partition = meshing::partition_solid(sample.solid, spheres.spheres);
@@ -199,8 +221,6 @@ DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const
   // wall contacts present at the start carry no force, so this does not preload the sample.
   request.params.compression.bottom_wall = 0.0;
   request.params.compression.top_wall = double(sample.solid.dims[2]);
-  // The FEM's plate condition (DESIGN.md §5): frictionless walls, or the spheres on the plates held by them.
-  request.params.compression.plates = c.loading.boundary == "clamped" ? dem::Plates::kClamped : dem::Plates::kRoller;
   // The modulus over the middle half of the comparison's linear window (the paper's two-point formula).
   // A [dem] modulus window of the case wins.
   const double window = std::min(modulus_window_end, c.loading.strains.back());
@@ -238,12 +258,13 @@ DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const
   }
   if (run.first_pore_closing_contact()) outcome.pore_closing_strain = run.first_pore_closing_contact()->strain;
   outcome.summary = run.summary();
-  const nlohmann::json& modulus = outcome.summary["modulus"]["value"];
-  if (modulus.is_number()) outcome.effective_modulus = modulus.get<double>();
+  if (const std::optional<double> modulus = run.modulus().value) outcome.effective_modulus = *modulus;
+  outcome.bonds = run.system().bonds().size();
+  outcome.steps = run.system().step_count();
   return outcome;
 }
 
-nlohmann::json sphere_union_split(const Case& c, const std::string& resolved_case, const Sample& sample, const DemModelRun& dem,
+nlohmann::json sphere_union_split(const RunCase& c, const Sample& sample, const DemModelRun& dem,
                                   const PointDisplacements& dem_u, const PointDisplacements& fem_u, double window_end) {
   const bool root = fem::MpiSession::rank() == 0;
   const double t = wall_seconds();
@@ -262,7 +283,7 @@ nlohmann::json sphere_union_split(const Case& c, const std::string& resolved_cas
       }
       overlap = either ? double(both) / double(either) : 0.0;
     });
-    const FemModelRun fem = solve_fem_model(c, resolved_case, mesh_sample(union_sample, scaled_mesh_options(resolved_case, 1.0)), 0,
+    const FemModelRun fem = solve_fem_model(c, mesh_sample(union_sample, scaled_mesh_options(c, 1.0)), 0,
                                             union_sample.evaluation_points(), "");
     if (!root) return nullptr;
     const PointDisplacements union_u = control_point_displacements(c, union_sample, fem.u);
@@ -287,9 +308,8 @@ nlohmann::json sphere_union_split(const Case& c, const std::string& resolved_cas
   }
 }
 
-meshing::ImageMeshOptions scaled_mesh_options(const std::string& resolved_case, double scale) {
-  meshing::ImageMeshOptions options;
-  meshing::load_mesh_options(options, resolved_case);
+meshing::ImageMeshOptions scaled_mesh_options(const RunCase& c, double scale) {
+  meshing::ImageMeshOptions options = c.mesh;
   options.facet_size *= scale;
   options.facet_distance *= scale;
   options.cell_size *= scale;
@@ -309,7 +329,7 @@ SampleMesh mesh_sample(const Sample& sample, const meshing::ImageMeshOptions& op
   return out;
 }
 
-FemModelRun solve_fem_model(const Case& c, const std::string& resolved_case, const SampleMesh& sample_mesh, int degree,
+FemModelRun solve_fem_model(const RunCase& c, const SampleMesh& sample_mesh, int degree,
                             std::vector<std::array<double, 3>> points, const std::string& vtu_dir, bool find_self_contact) {
   FemModelRun outcome;
   outcome.mesh_options = sample_mesh.options;
@@ -324,11 +344,11 @@ FemModelRun solve_fem_model(const Case& c, const std::string& resolved_case, con
   }
 
   const double t = wall_seconds();
-  bool vtu = true;
-  fem::Problem problem = fem_problem(c, resolved_case, degree, vtu);
+  fem::Problem problem = c.fem;
+  if (degree > 0) problem.degree = degree;
   problem.points = std::move(points);
   fem::broadcast_points(problem.points);
-  if (vtu && !vtu_dir.empty()) problem.vtu_directory = vtu_dir;
+  if (c.fem_vtu && !vtu_dir.empty()) problem.vtu_directory = vtu_dir;
   outcome.result = fem::solve(mesh, problem);
   outcome.fem_s = wall_seconds() - t;
 
@@ -363,19 +383,18 @@ PointDisplacements control_point_displacements(const Case& c, const Sample& samp
     d.ids.push_back(p.point.id);
     d.xyz.push_back(p.point.xyz);
   }
-  d.u.assign(u.begin(), u.begin() + std::ptrdiff_t(sample.control_points.size()));
+  d.u = sample.control_series(u);
   return d;
 }
 
 PointDisplacements section_point_displacements(const Case& c, const Sample& sample, const PointSeries& u) {
   PointDisplacements d;
   d.strains = c.loading.strains;
-  const std::size_t first = sample.control_points.size();
   for (std::size_t q = 0; q < sample.section_points.size(); ++q) {
     d.ids.push_back(fmt::format("S{}", q));
     d.xyz.push_back(sample.section_points[q]);
   }
-  d.u.assign(u.begin() + std::ptrdiff_t(first), u.begin() + std::ptrdiff_t(first + sample.section_points.size()));
+  d.u = sample.section_series(u);
   return d;
 }
 
@@ -403,7 +422,7 @@ PairError pair_error(const PointDisplacements& coarse, const PointDisplacements&
   return e;
 }
 
-ReferenceSearch search_reference(const Case& c, const std::string& resolved_case, const Sample& sample, FemModelRun first) {
+ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemModelRun first) {
   const ReferenceCheck& rc = c.reference_check;
   ReferenceSearch search;
   search.levels.push_back({1.0, std::move(first)});
@@ -415,7 +434,7 @@ ReferenceSearch search_reference(const Case& c, const std::string& resolved_case
   const auto solve = [&](double scale) {
     if (root) std::cout << fmt::format("reference check: the FEM again with mesh sizes x{:.4g}\n", scale);
     search.levels.push_back(
-        {scale, solve_fem_model(c, resolved_case, mesh_sample(sample, scaled_mesh_options(resolved_case, scale)), 0,
+        {scale, solve_fem_model(c, mesh_sample(sample, scaled_mesh_options(c, scale)), 0,
                                 sample.evaluation_points(), "", /*find_self_contact=*/true)});
   };
   const auto displacements = [&](std::size_t level) { return control_point_displacements(c, sample, search.levels[level].fem.u); };

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "demfem/dem/parameters.hpp"
 #include "demfem/fem/elasticity.hpp"
 #include "demfem/meshing/image_mesher.hpp"
 #include "demfem/meshing/self_contact.hpp"
@@ -32,13 +33,28 @@ struct Sample {
   meshing::SolidCleaningReport cleaning;
   std::vector<ResolvedPoint> control_points;
   std::vector<std::array<double, 3>> section_points;  // voxel centres on the section plane
-  /// Control points, then section points: the points both models report.
+  /// Control points, then section points: the points both models report. A series over them is split back
+  /// by control_series and section_series, the one place that knows the order.
   std::vector<std::array<double, 3>> evaluation_points() const;
+  PointSeries control_series(const PointSeries& u) const;
+  PointSeries section_series(const PointSeries& u) const;
+};
+
+/// A validate run's case, read once from its resolved copy (the case file with --quick and --set applied):
+/// the validation's tables (Case) and the DEM, mesh and FEM tables, each read by its module's reader from the
+/// one document, with what the pipeline imposes from [loading] applied (the plates; the FEM's boundary and
+/// strains). The case may not set those keys itself.
+struct RunCase : Case {
+  std::string resolved_path;
+  dem::DemParameters dem;
+  meshing::ImageMeshOptions mesh;
+  fem::Problem fem;  // without points; the degree of [fem] (a sweep solves others)
+  bool fem_vtu = true;
 };
 
 /// Starts a run: applies --threads, writes the resolved case (the case document with --quick and --set
 /// applied) into the output folder on rank 0 and loads it on every rank. Collective.
-Case resolve_case(const ValidateOptions& options, std::string& resolved_path);
+RunCase resolve_case(const ValidateOptions& options);
 
 /// What a validate run used: run_info() with the case file, the resolved case and the --set overrides.
 nlohmann::json validate_run_info(const ValidateOptions& options, const std::string& resolved_path);
@@ -59,7 +75,9 @@ struct DemModelRun {
   double pore_closing_strain = -1;
   /// Two-point modulus over the comparison's linear window (Pa; NaN when the window is not covered).
   double effective_modulus = std::numeric_limits<double>::quiet_NaN();
-  nlohmann::json summary;   // the DEM driver's run summary
+  std::size_t bonds = 0;  // initial bonds
+  std::int64_t steps = 0;
+  nlohmann::json summary;   // the DEM driver's run.json, for the output only
   double spheres_s = 0, dem_s = 0;
   double wall_s() const { return spheres_s + dem_s; }
 };
@@ -77,7 +95,7 @@ struct DemThreads {
 
 /// The sphere model of `params` on the sample and the DEM compression through every case strain, loaded
 /// between the planes z = 0 and z = nz. out_dir empty: no DEM files. Rank 0.
-DemModelRun run_dem_model(const Case& c, const std::string& resolved_case, const meshing::SphereModelParams& params,
+DemModelRun run_dem_model(const RunCase& c, const meshing::SphereModelParams& params,
                           const Sample& sample, const std::string& out_dir, double modulus_window_end, const DemThreads& threads = {});
 
 struct FemModelRun {
@@ -94,7 +112,7 @@ struct FemModelRun {
 };
 
 /// The case's [mesh] options with every size multiplied by scale.
-meshing::ImageMeshOptions scaled_mesh_options(const std::string& resolved_case, double scale);
+meshing::ImageMeshOptions scaled_mesh_options(const RunCase& c, double scale);
 
 /// The CGAL mesh of the sample's solid, meshed on rank 0 and held by every rank.
 struct SampleMesh {
@@ -109,7 +127,7 @@ SampleMesh mesh_sample(const Sample& sample, const meshing::ImageMeshOptions& op
 /// (given on rank 0). vtu_dir empty: no ParaView output. find_self_contact: the displacement is also
 /// evaluated at every boundary vertex of the mesh and the first self-contact of the moving surface is
 /// searched. The run's wall time includes the mesh's. Collective.
-FemModelRun solve_fem_model(const Case& c, const std::string& resolved_case, const SampleMesh& sample_mesh, int degree,
+FemModelRun solve_fem_model(const RunCase& c, const SampleMesh& sample_mesh, int degree,
                             std::vector<std::array<double, 3>> points, const std::string& vtu_dir, bool find_self_contact = false);
 
 /// The FEM solved on the union of the DEM's spheres (voxelised at voxel centres, cleaned and meshed like the
@@ -117,7 +135,7 @@ FemModelRun solve_fem_model(const Case& c, const std::string& resolved_case, con
 /// model's geometry (voxel FEM against sphere FEM) and the bond network's mechanics (sphere FEM against DEM).
 /// Returns the split for the summary on rank 0 ({"error": ...} when the union cannot be meshed or solved, which
 /// does not fail the run). Collective.
-nlohmann::json sphere_union_split(const Case& c, const std::string& resolved_case, const Sample& sample, const DemModelRun& dem,
+nlohmann::json sphere_union_split(const RunCase& c, const Sample& sample, const DemModelRun& dem,
                                   const PointDisplacements& dem_u, const PointDisplacements& fem_u, double window_end);
 
 /// The control-point part (the first sample.control_points.size() series) as a comparable model.
@@ -166,7 +184,7 @@ struct ReferenceSearch {
 };
 /// `first` is the solve on the case's mesh (with its ParaView output); later levels evaluate every point of
 /// the sample and search their own self-contact, so that any of them can become the reference. Collective.
-ReferenceSearch search_reference(const Case& c, const std::string& resolved_case, const Sample& sample, FemModelRun first);
+ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemModelRun first);
 
 /// The search as the summary reports it (fem.discretisation_error).
 nlohmann::json to_json(const ReferenceSearch& search, const Case& c);

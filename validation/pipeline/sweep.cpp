@@ -79,8 +79,7 @@ int validate_sweep(const ValidateOptions& options) {
   const bool root = fem::MpiSession::rank() == 0;
   const double t_start = wall_seconds();
   const std::string& out = options.out_dir;
-  std::string resolved;
-  const Case c = resolve_case(options, resolved);
+  const RunCase c = resolve_case(options);
   const SweepSpec& sweep = c.sweep;
   if (root && !sweep.from_table) {
     std::vector<double> eps;
@@ -103,10 +102,10 @@ int validate_sweep(const ValidateOptions& options) {
   const std::size_t runs = scales.size() * degrees.size() + sweep.spheres.size();
   for (double scale : scales) {
     // One mesh for every degree; each run's wall time still counts the meshing it needs.
-    const SampleMesh mesh = mesh_sample(sample, scaled_mesh_options(resolved, scale));
+    const SampleMesh mesh = mesh_sample(sample, scaled_mesh_options(c, scale));
     for (int degree : degrees) {
       if (root) std::cout << fmt::format("sweep {}/{}: FEM P{} at mesh scale {}", rows.size() + 1, runs, degree, scale) << std::endl;
-      const FemModelRun fem = solve_fem_model(c, resolved, mesh, degree, control_xyz, "");
+      const FemModelRun fem = solve_fem_model(c, mesh, degree, control_xyz, "");
       SweepRow row;
       row.model = "FEM";
       row.label = fmt::format("P{} mesh x{}", degree, scale);
@@ -146,13 +145,13 @@ int validate_sweep(const ValidateOptions& options) {
     rows[k].metrics = compare(control_point_displacements(c, sample, fem_u[k]), reference_u, predicted_window);
   for (const meshing::SphereModelParams& spheres : sweep.spheres) {
     std::cout << fmt::format("sweep {}/{}: DEM {}", rows.size() + 1, runs, sphere_label(spheres)) << std::endl;
-    const DemModelRun dem = run_dem_model(c, resolved, spheres, sample, "", predicted_window < 0 ? c.loading.strains.back() : predicted_window);
+    const DemModelRun dem = run_dem_model(c, spheres, sample, "", predicted_window < 0 ? c.loading.strains.back() : predicted_window);
     SweepRow row;
     row.model = "DEM";
     row.label = sphere_label(spheres);
     row.spheres = spheres;
     row.size = dem.spheres;
-    row.elements = dem.summary["bonds"].get<std::size_t>();
+    row.elements = dem.bonds;
     row.wall_s = dem.wall_s();
     row.metrics = compare(control_point_displacements(c, sample, dem.u), reference_u,
                           pre_contact_window_end(c, dem.pore_closing_strain));
@@ -175,7 +174,7 @@ int validate_sweep(const ValidateOptions& options) {
   summary["runs"] = nlohmann::json::array();
   for (const SweepRow& r : rows) summary["runs"].push_back(row_json(r));
   summary["wall_s"] = wall_seconds() - t_start;
-  nlohmann::json run = validate_run_info(options, resolved);
+  nlohmann::json run = validate_run_info(options, c.resolved_path);
   summary["run"] = run;
   write_json(out + "/sweep.json", summary);
 

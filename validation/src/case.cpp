@@ -8,8 +8,8 @@
 #include <set>
 
 #include <fmt/format.h>
-#include <toml++/toml.h>
 
+#include "demfem/common/case_table.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 
@@ -27,65 +27,6 @@ void require_image_fits_in_memory(const std::string& key, const std::array<doubl
 }
 
 namespace fs = std::filesystem;
-
-/// Reads typed values from one TOML table and refuses keys nobody asked for.
-class TableReader {
- public:
-  TableReader(const toml::table& table, std::string where) : table_(table), where_(std::move(where)) {}
-
-  const toml::node* find(const std::string& key) {
-    seen_.insert(key);
-    return table_.get(key);
-  }
-  double number(const std::string& key, double fallback) {
-    const toml::node* node = find(key);
-    if (!node) return fallback;
-    if (auto v = node->value<double>()) return require_finite(name(key), *v);
-    throw InputError(fmt::format("{} must be a number", name(key)));
-  }
-  std::string string(const std::string& key, const std::string& fallback) {
-    const toml::node* node = find(key);
-    if (!node) return fallback;
-    if (auto v = node->value<std::string>()) return *v;
-    throw InputError(fmt::format("{} must be a string", name(key)));
-  }
-  bool boolean(const std::string& key, bool fallback) {
-    const toml::node* node = find(key);
-    if (!node) return fallback;
-    if (!node->is_boolean()) throw InputError(name(key) + " must be true or false");
-    return node->as_boolean()->get();
-  }
-  std::vector<double> numbers(const std::string& key) {
-    const toml::node* node = find(key);
-    if (!node) return {};
-    const toml::array* array = node->as_array();
-    if (!array) throw InputError(fmt::format("{} must be an array of numbers", name(key)));
-    std::vector<double> out;
-    for (const toml::node& item : *array) {
-      auto v = item.value<double>();
-      if (!v) throw InputError(fmt::format("{} must be an array of numbers", name(key)));
-      out.push_back(require_finite(name(key), *v));
-    }
-    return out;
-  }
-  const toml::table* table(const std::string& key) {
-    const toml::node* node = find(key);
-    if (!node) return nullptr;
-    if (!node->as_table()) throw InputError(fmt::format("{} must be a table", name(key)));
-    return node->as_table();
-  }
-  /// Throws for the first key that was never looked up.
-  void reject_unknown() const {
-    for (const auto& [key, node] : table_)
-      if (!seen_.count(std::string(key.str()))) throw InputError(fmt::format("unknown key {}", name(std::string(key.str()))));
-  }
-  std::string name(const std::string& key) const { return where_.empty() ? key : where_ + "." + key; }
-
- private:
-  const toml::table& table_;
-  std::string where_;
-  std::set<std::string> seen_;
-};
 
 GeometrySpec read_geometry(const toml::table& table, const fs::path& case_dir) {
   TableReader r(table, "geometry");
@@ -201,22 +142,14 @@ ReferenceCheck read_reference_check(const toml::table* table) {
   return check;
 }
 
-/// A whole number of at least `least` at key `key` of r, or `fallback`.
-std::int64_t whole_number(TableReader& r, const std::string& key, std::int64_t fallback, std::int64_t least) {
-  const double v = r.number(key, double(fallback));
-  if (v != std::floor(v) || v < double(least) || v > 9e15)
-    throw InputError(fmt::format("{} must be a whole number of at least {}", r.name(key), least));
-  return std::int64_t(v);
-}
-
 CropsSpec read_crops(const toml::table* table) {
   CropsSpec crops;
   if (!table) return crops;
   crops.from_table = true;
   TableReader r(*table, "crops");
-  crops.count = int(std::min<std::int64_t>(whole_number(r, "count", crops.count, 1), 100000));
-  crops.size = int(std::min<std::int64_t>(whole_number(r, "size", crops.size, 8), 100000));
-  crops.seed = std::uint64_t(whole_number(r, "seed", std::int64_t(crops.seed), 0));
+  crops.count = int(r.integer("count", crops.count, 1, 100000));
+  crops.size = int(r.integer("size", crops.size, 8, 100000));
+  crops.seed = std::uint64_t(r.integer("seed", std::int64_t(crops.seed), 0, 9'000'000'000'000'000LL));
   crops.frames = r.boolean("frames", crops.frames);
   r.reject_unknown();
   return crops;
@@ -314,14 +247,12 @@ meshing::Dims case_dims(const GeometrySpec& g) {
 
 }  // namespace
 
-Case load_case(const std::string& path) {
-  if (!fs::exists(path)) throw InputError(fmt::format("case file {} does not exist", path));
-  toml::table root;
-  try {
-    root = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
-  }
+Case load_case(const std::string& path) { return load_case(CaseDocument(path)); }
+
+Case load_case(const CaseDocument& document) {
+  const std::string& path = document.path();
+  const toml::table& root = document.root();
+  const std::vector<ControlPoint> points = read_case_points(document);  // its errors name the file
   try {
     TableReader r(root, "");
     Case c;
@@ -340,18 +271,13 @@ Case load_case(const std::string& path) {
     if (c.geometry.source == GeometrySpec::Source::kGenerator && !(r.table("spheres") && r.table("spheres")->contains("auto")))
       c.spheres_auto.enabled = false;
     const meshing::Dims dims = case_dims(c.geometry);
-    if (const toml::table* points = r.table("points")) {
-      TableReader p(*points, "points");
-      for (const auto& [key, node] : *points) {
-        const std::string id(key.str());
-        const std::vector<double> xyz = p.numbers(id);
-        if (xyz.size() != 3) throw InputError(fmt::format("points.{} needs three coordinates [x, y, z]", id));
-        for (int a = 0; a < 3; ++a)
-          if (dims[a] > 0 && (xyz[a] < 0 || xyz[a] > double(dims[a])))
-            throw InputError(fmt::format("points.{} = [{}, {}, {}] lies outside the image box [0,{}]x[0,{}]x[0,{}]", id, xyz[0],
-                                         xyz[1], xyz[2], dims[0], dims[1], dims[2]));
-        c.points.push_back({id, {xyz[0], xyz[1], xyz[2]}});
-      }
+    r.table("points");
+    for (const ControlPoint& p : points) {
+      for (int a = 0; a < 3; ++a)
+        if (dims[a] > 0 && (p.xyz[a] < 0 || p.xyz[a] > double(dims[a])))
+          throw InputError(fmt::format("points.{} = [{}, {}, {}] lies outside the image box [0,{}]x[0,{}]x[0,{}]", p.id, p.xyz[0],
+                                       p.xyz[1], p.xyz[2], dims[0], dims[1], dims[2]));
+      c.points.push_back(p);
     }
     c.loading = read_loading(r.table("loading"));
     c.tolerances = read_tolerances(r.table("tolerances"));

@@ -55,14 +55,13 @@ double relative_rms_uz(const PointDisplacements& dem, const PointDisplacements& 
 
 }  // namespace
 
-Metrics compare(const PointDisplacements& dem, const PointDisplacements& fem, double contact_onset_strain) {
+Metrics compare(const PointDisplacements& dem, const PointDisplacements& fem, double pre_contact_window_end) {
   check_same_layout(dem, fem);
   Metrics m;
-  m.contact_onset_strain = contact_onset_strain;
   m.rel_rms_uz = relative_rms_uz(dem, fem, [](double) { return true; }, nullptr);
-  const bool contact = contact_onset_strain >= 0;
+  const bool windowed = pre_contact_window_end >= 0;
   m.pre_contact_rel_rms_uz = relative_rms_uz(
-      dem, fem, [&](double strain) { return !contact || strain < contact_onset_strain; }, &m.pre_contact_strains);
+      dem, fem, [&](double strain) { return !windowed || strain < pre_contact_window_end; }, &m.pre_contact_strains);
   for (std::size_t p = 0; p < fem.ids.size(); ++p)
     for (std::size_t s = 0; s < fem.strains.size(); ++s)
       m.max_abs_uz = std::max(m.max_abs_uz, std::abs(dem.u[p][s][2] - fem.u[p][s][2]));

@@ -5,9 +5,8 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
-#include <toml++/toml.h>
 
-#include "demfem/common/case_tables.hpp"
+#include "demfem/common/case_table.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/meshing/image_cli.hpp"
@@ -17,46 +16,36 @@
 
 namespace demfem::meshing {
 
-void load_mesh_options(ImageMeshOptions& options, const std::string& case_path) {
-  toml::table table;
+void read_mesh_table(ImageMeshOptions& options, const CaseDocument& document) {
+  const toml::table* table = document.table("mesh");
+  if (!table) return;
   try {
-    table = toml::parse_file(case_path);
-  } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("case {}: {}", case_path, e.description()));
+    TableReader r(*table, "mesh");
+    using Options = ImageMeshOptions;
+    for (const auto& [key, field] : {std::pair{"facet_size", &Options::facet_size},
+                                     {"facet_distance", &Options::facet_distance},
+                                     {"facet_angle", &Options::facet_angle_deg},
+                                     {"cell_size", &Options::cell_size},
+                                     {"cell_radius_edge_ratio", &Options::cell_radius_edge_ratio},
+                                     {"edge_size", &Options::edge_size},
+                                     {"smoothing_sigma", &Options::smoothing_sigma},
+                                     {"sliver_bound", &Options::sliver_bound_deg},
+                                     {"optimiser_time_limit", &Options::optimiser_time_limit_s}})
+      options.*field = r.number(key, options.*field);
+    for (const auto& [key, field] : {std::pair{"protect_box_features", &Options::protect_box_features},
+                                     {"perturb", &Options::perturb},
+                                     {"exude", &Options::exude}})
+      options.*field = r.boolean(key, options.*field);
+    options.seed = static_cast<unsigned>(r.integer("seed", options.seed, 0, 4294967295LL));
+    options.plane_tolerance = require_positive("mesh.plane_tolerance", r.number("plane_tolerance", options.plane_tolerance));
+    r.reject_unknown();
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("case {}: {}", document.path(), e.what()));
   }
-  std::vector<std::string> entries;
-  for (const auto& [name, entry] : table) entries.emplace_back(name.str());
-  check_case_entries(entries, case_path);
-  const toml::node* node = table.get("mesh");
-  if (node == nullptr) return;
-  const toml::table* mesh = node->as_table();
-  if (mesh == nullptr) throw InputError(fmt::format("case {}: [mesh] must be a table", case_path));
-  for (const auto& [key_view, value] : *mesh) {
-    const std::string key(key_view.str());
-    const auto number = [&] {
-      if (const auto v = value.value<double>()) return *v;
-      throw InputError(fmt::format("case {}: mesh.{} must be a number", case_path, key));
-    };
-    const auto boolean = [&] {
-      if (const auto v = value.value_exact<bool>()) return *v;
-      throw InputError(fmt::format("case {}: mesh.{} must be true or false", case_path, key));
-    };
-    if (key == "facet_size") options.facet_size = number();
-    else if (key == "facet_distance") options.facet_distance = number();
-    else if (key == "facet_angle") options.facet_angle_deg = number();
-    else if (key == "cell_size") options.cell_size = number();
-    else if (key == "cell_radius_edge_ratio") options.cell_radius_edge_ratio = number();
-    else if (key == "protect_box_features") options.protect_box_features = boolean();
-    else if (key == "edge_size") options.edge_size = number();
-    else if (key == "smoothing_sigma") options.smoothing_sigma = number();
-    else if (key == "perturb") options.perturb = boolean();
-    else if (key == "exude") options.exude = boolean();
-    else if (key == "sliver_bound") options.sliver_bound_deg = number();
-    else if (key == "optimiser_time_limit") options.optimiser_time_limit_s = number();
-    else if (key == "seed") options.seed = static_cast<unsigned>(require_non_negative("mesh.seed", number()));
-    else if (key == "plane_tolerance") options.plane_tolerance = require_positive("mesh.plane_tolerance", number());
-    else throw InputError(fmt::format("case {}: unknown key mesh.{}", case_path, key));
-  }
+}
+
+void load_mesh_options(ImageMeshOptions& options, const std::string& case_path) {
+  read_mesh_table(options, CaseDocument(case_path));
 }
 
 void add_tets_commands(CLI::App& app, int& exit_code) {

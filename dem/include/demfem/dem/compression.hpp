@@ -95,6 +95,13 @@ Vec3 control_point_displacement(const Vec3& point, const Vec3& initial_centre, c
 /// linearly in the rows; throws RunError if the rows do not cover the window.
 double two_point_modulus(const std::vector<StressStrainRow>& rows, double strain_from, double strain_to);
 
+/// Young's modulus of a run by the paper's two-point formula over its window (DESIGN.md §4).
+struct ModulusMeasure {
+  double strain_from = 0, strain_to = 0;
+  bool from_held_records = false;  ///< the equilibrium states at the records, else the stress_strain.csv rows
+  std::optional<double> value;     ///< Pa; empty until the run is finished past strain_to
+};
+
 class CompressionRun {
  public:
   /// Builds the sphere system, bonds, walls (or periodic x/y) and the loading; throws InputError on bad input.
@@ -130,6 +137,7 @@ class CompressionRun {
   /// Spheres held by the bottom and the top plate (clamped plates; empty for roller plates).
   const std::vector<std::int32_t>& bottom_plate_spheres() const { return bottom_plate_spheres_; }
   const std::vector<std::int32_t>& top_plate_spheres() const { return top_plate_spheres_; }
+  ModulusMeasure modulus() const;
   /// Summary for run.json (parameters, time step, modulus, quasi-static index, contact onset, counts, timing).
   nlohmann::json summary() const;
 

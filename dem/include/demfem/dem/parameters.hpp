@@ -10,6 +10,10 @@
 #include "demfem/dem/laws/linear_contact.hpp"
 #include "demfem/dem/laws/parallel_bond.hpp"
 
+namespace demfem {
+class CaseDocument;
+}
+
 namespace demfem::dem {
 
 /// L in k = E A / L: the paper's centre distance at creation, or PFC5+'s radius sum (dem-model.md §1.3).
@@ -90,17 +94,10 @@ void set_parameter(DemParameters& params, const std::string& key, const std::str
 /// Applies `key=value` overrides in order (the form of `--set`).
 void apply_overrides(DemParameters& params, const std::vector<std::string>& assignments);
 
-/// Reads the `[dem]` table of a TOML case file (absent table: defaults); unknown keys are errors.
+/// Sets the keys of the case's `[dem]` table (absent table: nothing changes); unknown keys are errors.
+void read_dem_table(DemParameters& params, const CaseDocument& document);
+/// The same for the case file at case_path (`demfem dem --case`).
 void load_case_parameters(DemParameters& params, const std::string& case_path);
-
-/// A control point of a case file (`[points]` table: NAME = [x, y, z], voxel coordinates).
-struct NamedPoint {
-  std::string name;
-  double x = 0, y = 0, z = 0;
-};
-
-/// The `[points]` table of a case file (empty if it has none); throws InputError for a malformed entry.
-std::vector<NamedPoint> load_case_points(const std::string& case_path);
 
 /// All parameters by key (for run.json).
 nlohmann::json to_json(const DemParameters& params);
@@ -108,8 +105,8 @@ nlohmann::json to_json(const DemParameters& params);
 /// Every accepted key, in documentation order.
 std::vector<std::string> parameter_keys();
 
-/// The keys of every modulus (the bond's, its linear group's and each contact law's): scaling them all by one
-/// factor scales every force (the validation's modulus calibration).
-std::vector<std::string> modulus_keys();
+/// The keys of the moduli a run of params uses (the bond's, its linear group's and the selected contact law's):
+/// scaling them all by one factor scales every force (the validation's modulus calibration).
+std::vector<std::string> modulus_keys(const DemParameters& params);
 
 }  // namespace demfem::dem

@@ -4,10 +4,14 @@
 
 #include "demfem/fem/elasticity.hpp"
 
+namespace demfem {
+class CaseDocument;
+}
+
 namespace demfem::fem {
 
-/// Applies the `[fem]` table of the TOML case file to problem (an absent table changes nothing);
-/// vtu is set from `fem.vtu`. Unknown keys and wrongly typed values are InputErrors naming the key.
-void load_fem_table(const std::string& path, Problem& problem, bool& vtu);
+/// Applies the case's `[fem]` table to problem (an absent table changes nothing); vtu is set from `fem.vtu`.
+/// Unknown keys and wrongly typed values are InputErrors naming the file and the key.
+void read_fem_table(const CaseDocument& document, Problem& problem, bool& vtu);
 
 }  // namespace demfem::fem

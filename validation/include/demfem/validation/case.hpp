@@ -8,9 +8,14 @@
 #include <string>
 #include <vector>
 
+#include "demfem/common/case_point.hpp"
 #include "demfem/meshing/generators.hpp"
 #include "demfem/meshing/image.hpp"
 #include "demfem/meshing/sphere_model.hpp"
+
+namespace demfem {
+class CaseDocument;
+}
 
 namespace demfem::validation {
 
@@ -26,10 +31,7 @@ struct GeometrySpec {
   std::map<std::string, double> predicted_contact_strain;
 };
 
-struct ControlPoint {
-  std::string id;
-  std::array<double, 3> xyz{};
-};
+using ControlPoint = CasePoint;
 
 /// [loading]: the strain levels both models are compared at and the plate boundary condition.
 struct LoadingSpec {
@@ -108,8 +110,9 @@ struct Case {
   CropsSpec crops;
 };
 
-/// Loads and checks a case file: unknown keys, wrong types, a missing image, a NaN or negative
-/// parameter, a point outside the image box are InputErrors naming the key.
+/// Reads and checks the validation's tables of a case: unknown keys, wrong types, a missing image, a NaN or
+/// negative parameter, a point outside the image box are InputErrors naming the file and the key.
+Case load_case(const CaseDocument& document);
 Case load_case(const std::string& path);
 
 /// The voxel image of a case (generated or read).

@@ -25,17 +25,19 @@ struct Metrics {
   double rel_rms_uz = 0;
   /// max |u_z^DEM - u_z^FEM| over every point and strain (voxels).
   double max_abs_uz = 0;
-  /// rel_rms_uz over the strains before contact (strain < contact_onset_strain); equals
-  /// rel_rms_uz when no contact forms.
+  /// rel_rms_uz over the strains of the pre-contact window (strain < its end); equals rel_rms_uz when the
+  /// window has no end.
   double pre_contact_rel_rms_uz = 0;
-  /// First strain at which the DEM closes a pore (a pore-closing contact; negative: none in the run).
+  /// First strain at which the DEM closes a pore (a pore-closing contact; negative: none in the run), set by the
+  /// caller for the report.
   double contact_onset_strain = -1;
   /// Strains that entered the pre-contact figure.
   std::size_t pre_contact_strains = 0;
 };
 
-/// Compares the two models; InputError if their points or strains differ.
-Metrics compare(const PointDisplacements& dem, const PointDisplacements& fem, double contact_onset_strain);
+/// Compares the two models over every strain and over the pre-contact window, the strains below
+/// pre_contact_window_end (negative: no end); InputError if their points or strains differ.
+Metrics compare(const PointDisplacements& dem, const PointDisplacements& fem, double pre_contact_window_end);
 
 nlohmann::json to_json(const Metrics& metrics);
 

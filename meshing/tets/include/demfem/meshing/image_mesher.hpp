@@ -8,6 +8,10 @@
 #include "demfem/meshing/image.hpp"
 #include "demfem/meshing/tet_mesh.hpp"
 
+namespace demfem {
+class CaseDocument;
+}
+
 namespace demfem::meshing {
 
 /// Mesh_3 criteria and options, voxel units. Defaults: fem-meshing.md §8b (fs = 3 gives ~110k
@@ -62,12 +66,12 @@ TetMesh mesh_image(const VoxelImage& image, const ImageMeshOptions& options, Ima
 /// The CGAL version the mesher was built with (for run metadata).
 std::string cgal_version();
 
-}  // namespace demfem::meshing
-
-namespace demfem::meshing {
-/// Applies the `[mesh]` table of a TOML case file (keys: facet_size, facet_distance, facet_angle,
-/// cell_size, cell_radius_edge_ratio, protect_box_features, edge_size, smoothing_sigma, perturb,
-/// exude, sliver_bound, optimiser_time_limit, seed, plane_tolerance) to options. An absent table
-/// leaves the options as they are; an unknown key or a wrongly typed value is an InputError.
+/// Applies the case's `[mesh]` table (keys: facet_size, facet_distance, facet_angle, cell_size,
+/// cell_radius_edge_ratio, protect_box_features, edge_size, smoothing_sigma, perturb, exude, sliver_bound,
+/// optimiser_time_limit, seed, plane_tolerance) to options. An absent table leaves the options as they are; an
+/// unknown key or a wrongly typed value is an InputError naming the file and the key.
+void read_mesh_table(ImageMeshOptions& options, const CaseDocument& document);
+/// The same for the case file at case_path (`demfem mesh --case`).
 void load_mesh_options(ImageMeshOptions& options, const std::string& case_path);
+
 }  // namespace demfem::meshing

@@ -1,0 +1,119 @@
+#include "demfem/common/case_table.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "demfem/common/error.hpp"
+
+namespace demfem {
+
+const toml::node* TableReader::find(const std::string& key) {
+  seen_.insert(key);
+  return table_->get(key);
+}
+
+double TableReader::number(const std::string& key, double fallback) {
+  const toml::node* node = find(key);
+  if (!node) return fallback;
+  if (auto v = node->value<double>()) return require_finite(name(key), *v);
+  throw InputError(fmt::format("{} must be a number", name(key)));
+}
+
+long long TableReader::integer(const std::string& key, long long fallback, long long least, long long most) {
+  const double v = number(key, double(fallback));
+  if (v != std::floor(v) || v < double(least) || v > double(most))
+    throw InputError(fmt::format("{} must be a whole number from {} to {}", name(key), least, most));
+  return static_cast<long long>(v);
+}
+
+std::string TableReader::string(const std::string& key, const std::string& fallback) {
+  const toml::node* node = find(key);
+  if (!node) return fallback;
+  if (auto v = node->value<std::string>()) return *v;
+  throw InputError(fmt::format("{} must be a string", name(key)));
+}
+
+bool TableReader::boolean(const std::string& key, bool fallback) {
+  const toml::node* node = find(key);
+  if (!node) return fallback;
+  if (!node->is_boolean()) throw InputError(name(key) + " must be true or false");
+  return node->as_boolean()->get();
+}
+
+std::vector<double> TableReader::numbers(const std::string& key) {
+  const toml::node* node = find(key);
+  if (!node) return {};
+  const toml::array* array = node->as_array();
+  if (!array) throw InputError(fmt::format("{} must be an array of numbers", name(key)));
+  std::vector<double> out;
+  for (const toml::node& item : *array) {
+    auto v = item.value<double>();
+    if (!v) throw InputError(fmt::format("{} must be an array of numbers", name(key)));
+    out.push_back(require_finite(name(key), *v));
+  }
+  return out;
+}
+
+const toml::table* TableReader::table(const std::string& key) {
+  const toml::node* node = find(key);
+  if (!node) return nullptr;
+  if (!node->as_table()) throw InputError(fmt::format("{} must be a table", name(key)));
+  return node->as_table();
+}
+
+std::vector<std::string> TableReader::keys() const {
+  std::vector<std::string> out;
+  for (const auto& [key, node] : *table_) out.emplace_back(key.str());
+  return out;
+}
+
+void TableReader::reject_unknown() const {
+  for (const auto& [key, node] : *table_)
+    if (!seen_.count(std::string(key.str()))) throw InputError(fmt::format("unknown key {}", name(std::string(key.str()))));
+}
+
+CaseDocument::CaseDocument(const std::string& path) : path_(path) {
+  if (!std::filesystem::exists(path)) throw InputError(fmt::format("case file {} does not exist", path));
+  try {
+    root_ = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
+  }
+  static constexpr std::array<const char*, 15> kEntries = {"name",    "description", "geometry", "spheres", "points",
+                                                           "loading", "tolerances",  "section",  "reference_check",
+                                                           "sweep",   "crops",       "quick",    "dem",     "fem",
+                                                           "mesh"};
+  for (const auto& [key, node] : root_)
+    if (std::none_of(kEntries.begin(), kEntries.end(), [&](const char* k) { return key.str() == k; }))
+      throw InputError(fmt::format("{}: unknown table or key [{}] (a case file holds {})", path, key.str(),
+                                   fmt::join(kEntries.begin(), kEntries.end(), ", ")));
+}
+
+const toml::table* CaseDocument::table(const std::string& name) const {
+  const toml::node* node = root_.get(name);
+  if (!node) return nullptr;
+  if (!node->as_table()) throw InputError(fmt::format("{}: [{}] must be a table", path_, name));
+  return node->as_table();
+}
+
+std::vector<CasePoint> read_case_points(const CaseDocument& document) {
+  std::vector<CasePoint> points;
+  const toml::table* table = document.table("points");
+  if (!table) return points;
+  try {
+    TableReader r(*table, "points");
+    for (const std::string& id : r.keys()) {
+      const std::vector<double> xyz = r.numbers(id);
+      if (xyz.size() != 3) throw InputError(fmt::format("points.{} needs three coordinates [x, y, z]", id));
+      points.push_back({id, {xyz[0], xyz[1], xyz[2]}});
+    }
+  } catch (const InputError& e) {
+    throw InputError(fmt::format("{}: {}", document.path(), e.what()));
+  }
+  return points;
+}
+
+}  // namespace demfem
