@@ -13,5 +13,7 @@ demfem_library(demfem_common)
 # OpenMP only so that run_info reports the thread count the run had (omp_get_max_threads).
 # toml++: the one case-file reader (case_table.hpp) hands its tables to every module.
 target_link_libraries(demfem_common PUBLIC nlohmann_json::nlohmann_json fmt::fmt PkgConfig::TOMLPP PRIVATE OpenMP::OpenMP_CXX)
-target_compile_definitions(demfem_common PRIVATE DEMFEM_VERSION="${PROJECT_VERSION}")
+# The interpreter the plot scripts run under: Debian's python3, which has python3-matplotlib.
+set(DEMFEM_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python with matplotlib for the figures")
+target_compile_definitions(demfem_common PRIVATE DEMFEM_VERSION="${PROJECT_VERSION}" DEMFEM_PYTHON="${DEMFEM_PYTHON}")
 demfem_warnings(demfem_common)

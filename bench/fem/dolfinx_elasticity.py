@@ -42,7 +42,7 @@ def main():
     # 1e-5, displacements by up to 3e-4). Counted, so the comparison says when it does not hold.
     split_vertices = msh.topology.index_map(0).size_global - ref["vertices"]
 
-    E, nu, degree = ref["youngs_modulus"], ref["poisson_ratio"], ref["degree"]
+    E, nu, degree = ref["young_modulus"], ref["poisson_ratio"], ref["degree"]
     lo, hi = ref["box"]["lo"], ref["box"]["hi"]
     strains = ref["strains"]
     strain = max(strains, key=abs)

@@ -99,6 +99,24 @@ const toml::table* CaseDocument::table(const std::string& name) const {
   return node->as_table();
 }
 
+Assignment parse_assignment(const std::string& text) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos || eq == 0) throw InputError(fmt::format("--set needs key=value, got '{}'", text));
+  Assignment a;
+  a.key = text.substr(0, eq);
+  const std::string value = text.substr(eq + 1);
+  try {
+    a.holder = toml::parse("value = " + value);
+  } catch (const toml::parse_error&) {
+    try {
+      a.holder = toml::parse("value = \"" + value + "\"");
+    } catch (const toml::parse_error&) {
+      throw InputError(fmt::format("--set {}: cannot read the value '{}'", a.key, value));
+    }
+  }
+  return a;
+}
+
 std::vector<CasePoint> read_case_points(const CaseDocument& document) {
   std::vector<CasePoint> points;
   const toml::table* table = document.table("points");

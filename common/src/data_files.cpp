@@ -29,7 +29,7 @@ std::string data_directory(const std::string& name) {
 
 bool draw_plot(const std::string& script, const std::vector<std::string>& arguments) {
   const std::string path = data_directory("scripts") + "/" + script;
-  std::string command = "/usr/bin/python3 " + shell_quoted(path);
+  std::string command = shell_quoted(DEMFEM_PYTHON) + " " + shell_quoted(path);
   for (const std::string& a : arguments) command += " " + shell_quoted(a);
   if (!std::filesystem::exists(path)) {
     std::cerr << fmt::format("warning: the figures were not drawn: {} is missing (the results are written)\n", path);

@@ -247,25 +247,13 @@ void CompressionParams::validate() const {
 
 void set_parameter(DemParameters& params, const std::string& key, const std::string& value_text) {
   const Key& k = find_key(key);
-  toml::table parsed;
-  try {
-    parsed = toml::parse("value = " + value_text);
-  } catch (const toml::parse_error&) {
-    try {  // a bare word such as radius_sum is taken as a string
-      parsed = toml::parse("value = \"" + value_text + "\"");
-    } catch (const toml::parse_error&) {
-      throw InputError(fmt::format("dem parameter {}: cannot read value '{}'", key, value_text));
-    }
-  }
-  k.set(params, *parsed.get("value"));
+  k.set(params, parse_assignment(key + "=" + value_text).value());
 }
 
 void apply_overrides(DemParameters& params, const std::vector<std::string>& assignments) {
   for (const std::string& assignment : assignments) {
-    const auto eq = assignment.find('=');
-    if (eq == std::string::npos || eq == 0)
-      throw InputError(fmt::format("--set expects key=value, got '{}'", assignment));
-    set_parameter(params, assignment.substr(0, eq), assignment.substr(eq + 1));
+    const Assignment parsed = parse_assignment(assignment);
+    find_key(parsed.key).set(params, parsed.value());
   }
 }
 

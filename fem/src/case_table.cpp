@@ -14,7 +14,8 @@ void read_fem_table(const CaseDocument& document, Problem& problem, bool& vtu) {
     TableReader r(*table, "fem");
     problem.degree = int(r.integer("degree", problem.degree, 1, 2));
     if (r.has("boundary")) problem.loading = loading_from_name(r.string("boundary", ""));
-    problem.material.youngs_modulus = r.number("youngs_modulus", problem.material.youngs_modulus);
+    if (r.has("youngs_modulus")) throw InputError("fem.youngs_modulus is now fem.young_modulus, as the DEM's keys are");
+    problem.material.young_modulus = r.number("young_modulus", problem.material.young_modulus);
     problem.material.poisson_ratio = r.number("poisson_ratio", problem.material.poisson_ratio);
     problem.solver.preconditioner = r.string("preconditioner", problem.solver.preconditioner);
     problem.solver.relative_tolerance = r.number("relative_tolerance", problem.solver.relative_tolerance);

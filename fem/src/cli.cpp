@@ -43,7 +43,7 @@ void add_commands(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("fem", kFemCommandSummary);
   cmd->add_option("INPUT", args->input, "gmsh mesh (.msh) or voxel image (cleaned and meshed with the case's [mesh])")->required();
-  cmd->add_option("--case", args->case_path, "case file: [fem] (degree, boundary, youngs_modulus, poisson_ratio, strains, ...), [points], [mesh]");
+  cmd->add_option("--case", args->case_path, "case file: [fem] (degree, boundary, young_modulus, poisson_ratio, strains, ...), [points], [mesh]");
   cmd->add_option("--strains", args->strains, "strain levels, positive in compression (default: case, else 0.01)")->delimiter(',');
   cmd->add_option("--points", args->points, "control points x,y,z (voxel units); default: the case's [points]");
   cmd->add_option("--degree", args->degree, "FE degree 1 or 2 (default: case, else 2)");
@@ -130,7 +130,7 @@ void add_commands(CLI::App& app, int& exit_code) {
       std::cout << fmt::format("fem: {} cells, {} DoFs (P{}, {}), {} ranks: {} iterations, E_eff = {:.6g} ({:.6f} E), {:.2f} s -> {}\n",
                                result.cells, result.dofs, result.degree, loading_name(result.loading), result.ranks,
                                result.iterations, result.effective_modulus,
-                               result.effective_modulus / result.material.youngs_modulus, wall_seconds() - t0, args->out);
+                               result.effective_modulus / result.material.young_modulus, wall_seconds() - t0, args->out);
     }
     exit_code = kExitOk;
   });

@@ -336,7 +336,7 @@ void remove_in_plane_rigid_motion(const DoFHandler<3>& dof, const Mapping<3>& ma
 
 void check_problem(const Problem& p) {
   if (p.degree != 1 && p.degree != 2) throw InputError("fem: degree must be 1 or 2");
-  require_positive("youngs_modulus", p.material.youngs_modulus);
+  require_positive("young_modulus", p.material.young_modulus);
   if (!(p.material.poisson_ratio > -1 && p.material.poisson_ratio < 0.5))
     throw InputError("fem: poisson_ratio must lie in (-1, 0.5)");
   if (p.strains.empty()) throw InputError("fem: no strain level given");
@@ -710,7 +710,7 @@ nlohmann::json to_json(const Result& r) {
           {"components", r.components},
           {"ranks", r.ranks},
           {"boundary_condition", loading_name(r.loading)},
-          {"youngs_modulus", r.material.youngs_modulus},
+          {"young_modulus", r.material.young_modulus},
           {"poisson_ratio", r.material.poisson_ratio},
           {"height", r.height},
           {"area", r.area},
@@ -722,7 +722,7 @@ nlohmann::json to_json(const Result& r) {
           {"relative_residual", r.relative_residual},
           {"reaction_force", r.reaction_force},
           {"E_eff", r.effective_modulus},
-          {"E_eff_over_E", r.effective_modulus / r.material.youngs_modulus},
+          {"E_eff_over_E", r.effective_modulus / r.material.young_modulus},
           {"points", points},
           {"stage_s", r.stage_seconds},
           {"wall_s", r.wall_s},

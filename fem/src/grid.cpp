@@ -14,7 +14,7 @@ namespace demfem::fem {
 namespace internal {
 
 Lame lame(const Material& m) {
-  const double E = m.youngs_modulus, nu = m.poisson_ratio;
+  const double E = m.young_modulus, nu = m.poisson_ratio;
   return {E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))};
 }
 

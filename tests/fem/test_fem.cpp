@@ -56,7 +56,7 @@ TEST_P(PatchTest, SolidBoxRollerIsExact) {
   EXPECT_EQ(r.components, 1u);
   EXPECT_NEAR(r.height, 4.0, 0);
   EXPECT_NEAR(r.area, 9.0, 0);
-  EXPECT_NEAR(r.effective_modulus / problem.material.youngs_modulus, 1.0, 1e-9);
+  EXPECT_NEAR(r.effective_modulus / problem.material.young_modulus, 1.0, 1e-9);
   ASSERT_EQ(r.reaction_force.size(), 2u);
   EXPECT_NEAR(r.reaction_force[0], -2.0 * 0.01 * 9.0, 1e-10);
   EXPECT_NEAR(r.reaction_force[1], -2.0 * 0.02 * 9.0, 1e-10);
@@ -106,7 +106,7 @@ TEST(SolidBox, ClampedIsStifferThanRollerButBelowConfined) {
   problem.loading = Loading::clamped_clamped;
   problem.points = {{1.5, 1.5, 1.5}, {3.0, 1.5, 1.5}};
   const Result r = solve(mesh, problem);
-  const double E = problem.material.youngs_modulus, nu = problem.material.poisson_ratio;
+  const double E = problem.material.young_modulus, nu = problem.material.poisson_ratio;
   EXPECT_GT(r.effective_modulus, 1.02 * E);
   EXPECT_LT(r.effective_modulus, E * (1 - nu) / ((1 + nu) * (1 - 2 * nu)));
   // By symmetry the centre moves straight down by half the top displacement.
@@ -159,7 +159,7 @@ TEST(SingularSystem, FloatingComponentIsRefusedUntilCleaned) {
   EXPECT_EQ(r.components, 1u);
   // The box (and so the area that defines E_eff) is still the sample's: [0,4]x[0,2].
   EXPECT_NEAR(r.area, 8.0, 1e-12);
-  EXPECT_NEAR(r.effective_modulus, problem.material.youngs_modulus * 4.0 / 8.0, 1e-8);
+  EXPECT_NEAR(r.effective_modulus, problem.material.young_modulus * 4.0 / 8.0, 1e-8);
 }
 
 TEST(Problem, BadInputIsRefused) {
@@ -204,8 +204,8 @@ TEST(ImageMesh, PointInPoreIsEvaluatedAtTheNearestVertexAndVtuIsWritten) {
   const auto& at = r.points[0].evaluated_at;
   EXPECT_NEAR(std::sqrt(std::pow(at[0] - 8, 2) + std::pow(at[1] - 8, 2) + std::pow(at[2] - 8, 2)), 5.0, 1.0);
   // A pore makes the sample softer than the solid.
-  EXPECT_LT(r.effective_modulus, problem.material.youngs_modulus);
-  EXPECT_GT(r.effective_modulus, 0.5 * problem.material.youngs_modulus);
+  EXPECT_LT(r.effective_modulus, problem.material.young_modulus);
+  EXPECT_GT(r.effective_modulus, 0.5 * problem.material.young_modulus);
   ASSERT_EQ(r.vtu_files.size(), 1u);
   EXPECT_TRUE(std::filesystem::exists(problem.vtu_directory + "/fem.pvd"));
   EXPECT_GT(std::filesystem::file_size(problem.vtu_directory + "/" + r.vtu_files[0]), 10000u);

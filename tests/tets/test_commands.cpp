@@ -63,7 +63,7 @@ TEST_F(Commands, MeshThenFem) {
   EXPECT_GT(stats.at("mesh").at("quality").at("tets"), 100);
   EXPECT_TRUE(std::filesystem::exists(path("mesh.vtu")));
 
-  std::ofstream(path("case.toml")) << "[points]\nA = [2, 2, 11]\nB = [6, 6, 6]\n[fem]\ndegree = 1\nyoungs_modulus = 1.0\n"
+  std::ofstream(path("case.toml")) << "[points]\nA = [2, 2, 11]\nB = [6, 6, 6]\n[fem]\ndegree = 1\nyoung_modulus = 1.0\n"
                                       "poisson_ratio = 0.25\nstrains = [0.01, 0.03]\n";
   ASSERT_EQ(run(fmt::format("fem {} --case {} --out {}", path("mesh.msh"), path("case.toml"), path("fem"))), 0);
   const auto fem = read_json(path("fem/fem.json"));

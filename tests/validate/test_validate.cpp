@@ -241,7 +241,8 @@ TEST(Validate, BadCaseFilesExitWithTwo) {
                                      {"[dem]\nplates = \"clamped\"\n", "dem.plates is set by the validate run"},
                                      {"[dem]\ntop_wall = 50\n", "dem.top_wall is set by the validate run"},
                                      {"[fem]\nstrains = [0.01]\n", "fem.strains is set by the validate run"},
-                                     {"[fem]\nboundary = \"clamped\"\n", "fem.boundary is set by the validate run"}}) {
+                                     {"[fem]\nboundary = \"clamped\"\n", "fem.boundary is set by the validate run"},
+                                     {"[fem]\nyoungs_modulus = 1e9\n", "fem.youngs_modulus is now fem.young_modulus"}}) {
     fs::remove_all(dir / "out");
     bad(geometry + table, words);
     EXPECT_FALSE(fs::exists(dir / "out" / "dem")) << table;

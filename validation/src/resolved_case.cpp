@@ -6,26 +6,13 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "demfem/common/case_table.hpp"
 #include "demfem/common/error.hpp"
 
 namespace demfem::validation {
 namespace {
 
 namespace fs = std::filesystem;
-
-/// Parses a TOML value; a bare word that is not TOML becomes a string.
-toml::node_view<toml::node> parse_value(toml::table& holder, const std::string& text) {
-  try {
-    holder = toml::parse("value = " + text);
-  } catch (const toml::parse_error&) {
-    try {
-      holder = toml::parse("value = \"" + text + "\"");
-    } catch (const toml::parse_error&) {
-      throw InputError(fmt::format("cannot read the value '{}'", text));
-    }
-  }
-  return holder["value"];
-}
 
 void set_dotted(toml::table& root, const std::string& key, const toml::node& value) {
   toml::table* table = &root;
@@ -101,12 +88,9 @@ void write_resolved_case(const std::string& case_path, bool quick, const std::ve
     root.erase("quick");
   }
   for (const std::string& assignment : assignments) {
-    const std::size_t eq = assignment.find('=');
-    if (eq == std::string::npos || eq == 0) throw InputError(fmt::format("--set needs key=value, got '{}'", assignment));
-    toml::table holder;
-    const auto value = parse_value(holder, assignment.substr(eq + 1));
+    const Assignment parsed = parse_assignment(assignment);
     try {
-      set_dotted(root, assignment.substr(0, eq), *value.node());
+      set_dotted(root, parsed.key, parsed.value());
     } catch (const InputError& e) {
       throw InputError(fmt::format("--set {}: {}", assignment, e.what()));
     }

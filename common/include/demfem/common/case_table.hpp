@@ -60,6 +60,16 @@ class CaseDocument {
   toml::table root_;
 };
 
+/// One `--set KEY=VALUE` (the form of `demfem dem --set` and `validate --set`): the key, and the value as a
+/// TOML value (2e6, true, [1, 2], "text"; a bare word that is not TOML is taken as a string), in a table under
+/// the key "value". Throws InputError for a malformed assignment or value.
+struct Assignment {
+  std::string key;
+  toml::table holder;
+  const toml::node& value() const { return *holder.get("value"); }
+};
+Assignment parse_assignment(const std::string& text);
+
 /// The `[points]` table (empty when absent); each entry needs three finite coordinates. Errors name the file.
 std::vector<CasePoint> read_case_points(const CaseDocument& document);
 

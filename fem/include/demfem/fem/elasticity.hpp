@@ -24,7 +24,7 @@ const char* loading_name(Loading loading);
 Loading loading_from_name(const std::string& name);  // "roller" | "clamped"; InputError otherwise
 
 struct Material {
-  double youngs_modulus = 50e9;  // Pa (the paper's validation value)
+  double young_modulus = 50e9;  // Pa (the paper's validation value)
   double poisson_ratio = 0.3;
 };
 
