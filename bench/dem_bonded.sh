@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Bonded DEM throughput, side by side with Yade in the same run (../shared/research/dem-peer-scene.md):
+# Bonded DEM throughput, side by side with Yade in the same run (docs/research/dem-peer-scene.md):
 #  1. the bonded FCC peer scene (40,656 spheres, every one of the 240,064 lattice contacts bonded, periodic
 #     x/y, platens) in demfem (`dem_bench fcc-bonded`, parallel bonds with the Table 1 defaults) and in Yade
 #     CohFrict with moments (bench/dem/yade_bonded_fcc.py), and their ratio;

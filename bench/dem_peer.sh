@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# DEM peer-scene benchmark (../shared/research/dem-peer-scene.md): demfem's engine on the SC and FCC
+# DEM peer-scene benchmark (docs/research/dem-peer-scene.md): demfem's engine on the SC and FCC
 # lattices (40k spheres, periodic x/y, linear spring-dashpot + Coulomb, 2000 steps), printing particle-steps
 # per CPU-second and the top-platen force, next to LAMMPS (gran/hooke/history) when `lmp` is available; then the
 # SC scene with Hertz-Mindlin contacts next to LIGGGHTS (model hertz tangential history) when `liggghts` is.

@@ -1,5 +1,6 @@
-# demfem_validation: case files (cases/*.toml) -> the shared cleaned voxel solid and control
-# points; later the DEM-FEM comparison and the `validate` program.
+# demfem_validation: the validation's tables of a case file (cases/*.toml), the shared cleaned voxel solid
+# and control points, the resolved case, and the DEM-FEM comparison. Light (no deal.II, no CGAL): the
+# `validate` pipeline that runs every model is pipeline/.
 file(GLOB VALIDATION_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(demfem_validation ${VALIDATION_SOURCES})
 demfem_library(demfem_validation)

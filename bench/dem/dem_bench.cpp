@@ -1,5 +1,5 @@
 // bench/dem: throughput of the DEM engine. Not a test: figures are printed, not asserted.
-//   dem_bench sc|fcc [steps]          the peer scene of ../shared/research/dem-peer-scene.md
+//   dem_bench sc|fcc [steps]          the peer scene of docs/research/dem-peer-scene.md
 //   dem_bench sc-hertz [steps]        the SC peer scene with Hertz-Mindlin contacts (peer_sc_hertz.liggghts)
 //   dem_bench fcc-bonded [steps]      the FCC peer scene with a parallel bond on every lattice contact
 //                                     (Table 1 defaults), Yade's bench/dem/yade_bonded_fcc.py scene

@@ -1,4 +1,4 @@
-# Yade CohFrict on the bonded FCC peer scene (../shared/research/dem-peer-scene.md), the bonded
+# Yade CohFrict on the bonded FCC peer scene (docs/research/dem-peer-scene.md), the bonded
 # counterpart of peer_fcc.lmp: bench/dem_bonded.sh runs it next to `dem_bench fcc-bonded` so the bonded
 # throughput claim is a ratio measured in one run, not a figure quoted from notes.
 #   yade -n -x bench/dem/yade_bonded_fcc.py [STEPS]       (default 2000; Debian's yade 2023.02a)

@@ -1,5 +1,5 @@
 #pragma once
-// The DEM peer scene of ../shared/research/dem-peer-scene.md: an SC or FCC lattice of equal spheres,
+// The DEM peer scene of docs/research/dem-peer-scene.md: an SC or FCC lattice of equal spheres,
 // periodic in x and y, squeezed between a fixed bottom layer and a top layer moving down, with the
 // unbonded linear spring-dashpot + Coulomb contact (or Hertz-Mindlin), or (bonded) with a parallel bond on
 // every initial lattice contact. Used by the cross-check test and by bench/ (dem_peer.sh, dem_bonded.sh).
