@@ -119,6 +119,185 @@ class BackgroundTask {
   std::exception_ptr error_;
 };
 
+
+/// The models compared at the control points and on the section plane (rank 0), and the case's verdict.
+struct Comparison {
+  PointDisplacements dem_u, fem_u;
+  Metrics metrics, section_metrics;
+  double window_end = -1;
+  bool has_tolerances = false;  // the case has [tolerances]
+  bool judged = false;          // ... and its reference converged, so a verdict is given
+  bool pass = true;
+  nlohmann::json limits = nlohmann::json::object();  // each judged figure with its limit
+};
+
+/// Compares the models (rank 0: writes displacements.csv and section_uz.csv) and judges the figures the case's
+/// [tolerances] name; every rank learns whether a verdict is given.
+Comparison compare_models(const RunCase& c, const Sample& sample, const DemModelRun& dem, const FemModelRun& fem,
+                          bool reference_converged, const std::string& out) {
+  Comparison r;
+  const Tolerances& tol = c.tolerances;
+  r.has_tolerances = tol.pre_contact_rel_rms_uz >= 0 || tol.rel_rms_uz >= 0 || tol.max_abs_uz >= 0;
+  r.judged = r.has_tolerances && reference_converged;
+  if (fem::MpiSession::rank() != 0) return r;
+  r.dem_u = control_point_displacements(c, sample, dem.u);
+  r.fem_u = control_point_displacements(c, sample, fem.u);
+  r.window_end = pre_contact_window_end(c, dem.pore_closing_strain, fem.self_contact ? fem.self_contact->strain : -1);
+  r.metrics = compare(r.dem_u, r.fem_u, r.window_end);
+  r.metrics.contact_onset_strain = dem.pore_closing_strain;
+  const PointDisplacements dem_section = section_point_displacements(c, sample, dem.u);
+  const PointDisplacements fem_section = section_point_displacements(c, sample, fem.u);
+  if (!sample.section_points.empty()) {
+    r.section_metrics = compare(dem_section, fem_section, r.window_end);
+    r.section_metrics.contact_onset_strain = dem.pore_closing_strain;
+  }
+  write_displacements_csv(out + "/displacements.csv", r.dem_u, r.fem_u);
+  write_section_csv(out + "/section_uz.csv", c, dem_section, fem_section);
+  const auto judge = [&](const char* name, double value, double limit) {
+    if (limit < 0) return;
+    r.limits[name] = {{"value", value}, {"limit", limit}, {"pass", value <= limit}};
+    r.pass = r.pass && value <= limit;
+  };
+  judge("pre_contact_rel_rms_uz", r.metrics.pre_contact_rel_rms_uz, tol.pre_contact_rel_rms_uz);
+  judge("rel_rms_uz", r.metrics.rel_rms_uz, tol.rel_rms_uz);
+  judge("max_abs_uz", r.metrics.max_abs_uz, tol.max_abs_uz);
+  return r;
+}
+
+/// Where the DEM is outside tolerance (or --split asks), the FEM on the union of its spheres says how much of
+/// the discrepancy is the sphere model's geometry and how much the bond network's mechanics (issue 13 item 3).
+/// Bonds on the solid's necks take their sections and the plates' faces from the voxel solid itself, so until
+/// pores close the DEM's geometry is that solid and there is nothing to split off. Collective.
+nlohmann::json split_discrepancy(const ValidateOptions& options, const RunCase& c, const Sample& sample, const DemModelRun& dem,
+                                 const Comparison& comparison, nlohmann::json& stage_s) {
+  const bool root = fem::MpiSession::rank() == 0;
+  const bool wanted = options.split || (comparison.judged && !comparison.pass);
+  const bool neck_bonds = root && c.dem.engine.bond_rule == dem::BondRule::kSolidNeck;
+  if (fem::broadcast_flag(wanted && !neck_bonds)) {
+    const double t_split = wall_seconds();
+    nlohmann::json split = sphere_union_split(c, sample, dem, comparison.dem_u, comparison.fem_u, comparison.window_end);
+    stage_s["split"] = wall_seconds() - t_split;
+    return split;
+  }
+  if (neck_bonds && wanted)
+    return {{"applies", false},
+            {"reason", "bond_rule = solid_neck: the bonds' sections and the plates' faces are the voxel solid's own, so the "
+                       "DEM's geometry is the voxel solid and the whole discrepancy is the bond network's (its cells: "
+                       "spheres.r_max, spheres.auto_spheres_per_solid_voxel)"}};
+  return nullptr;
+}
+
+std::string verdict_text(const Comparison& r) {
+  return !r.has_tolerances ? "not judged: the case has no [tolerances]"
+         : !r.judged       ? "not judged: reference not converged"
+         : r.pass          ? "pass"
+                           : "outside tolerance";
+}
+
+/// summary.json (DESIGN.md §6).
+nlohmann::json validation_summary(const ValidateOptions& options, const RunCase& c, const Sample& sample, const DemModelRun& dem,
+                                  const nlohmann::json& sphere_model, const FemModelRun& fem, const nlohmann::json& reference_error,
+                                  const Comparison& r, const nlohmann::json& split) {
+  nlohmann::json moved = nlohmann::json::array();
+  for (const ResolvedPoint& p : sample.control_points)
+    if (p.moved) moved.push_back({{"id", p.point.id}, {"requested", p.requested}, {"used", p.point.xyz}, {"moved_by", p.moved_by}});
+  nlohmann::json summary;
+  summary["case"] = c.name;
+  summary["pass"] = r.judged ? nlohmann::json(r.pass) : nlohmann::json(nullptr);
+  summary["verdict"] = verdict_text(r);
+  summary["pre_contact_window_end"] = r.window_end;
+  summary["solid_fraction"] = double(sample.solid.count_solid()) / double(sample.solid.size());
+  summary["quick"] = options.quick;
+  summary["dem"] = {{"spheres", dem.spheres},
+                    {"sphere_model", sphere_model},
+                    {"bonds", dem.bonds},
+                    {"steps", dem.steps},
+                    {"wall_s", dem.summary["wall_s"]},
+                    {"volume_loss", dem.volume_loss},
+                    {"first_contact_strain", dem.summary["first_contact_strain"]},
+                    {"pore_closing_contact_strain", dem.summary["pore_closing_contact_strain"]},
+                    {"pore_closing_contact", dem.summary["pore_closing_contact"]},
+                    {"quasi_static_index", dem.summary["quasi_static_index"]},
+                    {"records", dem.summary["records"]},
+                    {"records_not_in_equilibrium", dem.summary["records_not_in_equilibrium"]},
+                    {"bond_network", dem.sphere_stats.value("bond_network", nlohmann::json(nullptr))}};
+  summary["fem"] = {{"cells", fem.result.cells},
+                    {"dofs", fem.result.dofs},
+                    {"degree", fem.result.degree},
+                    {"iterations", fem.result.iterations},
+                    {"effective_modulus", fem.result.effective_modulus},
+                    {"wall_s", fem.result.wall_s},
+                    {"discretisation_error", reference_error},
+                    {"vtu_mesh_scale", 1.0},
+                    {"self_contact", self_contact_json(fem)}};
+  summary["modulus"] = modulus_calibration(dem, c.dem, fem.result.effective_modulus);
+  summary["metrics"] = to_json(r.metrics);
+  // The same figures over the section plane's solid voxels: a field where the control points are a sample of
+  // four, so a point in a thin feature does not decide what the user reads about the whole model.
+  summary["section_metrics"] = sample.section_points.empty() ? nlohmann::json(nullptr) : to_json(r.section_metrics);
+  if (!sample.section_points.empty()) summary["section_metrics"]["points"] = sample.section_points.size();
+  summary["split"] = split;
+  summary["predicted_contact_strain"] = c.geometry.predicted_contact_strain;
+  summary["points"] = points_json(r.dem_u, r.fem_u);
+  summary["points_moved_from_pore"] = moved;
+  summary["tolerances"] = r.limits;
+  summary["solid_cleaning"] = meshing::to_json(sample.cleaning);
+  summary["mesh"] = meshing::to_json(fem.mesh_report);
+  summary["versions"] = fem::to_json(fem.result).value("versions", nlohmann::json::object());
+  summary["versions"]["demfem"] = demfem_version();
+  return summary;
+}
+
+/// The run's report on the terminal.
+void print_report(const RunCase& c, const DemModelRun& dem, const FemModelRun& fem, const ReferenceSearch& search,
+                  const nlohmann::json& reference_error, const Comparison& r, const nlohmann::json& summary,
+                  std::size_t section_points, const std::string& out) {
+  const Metrics& metrics = r.metrics;
+  std::cout << fmt::format("\n{}: DEM {} spheres, {} steps | FEM {} cells, {} DoFs (P{})\n", c.name, dem.spheres,
+                           dem.steps, fem.result.cells, fem.result.dofs, fem.result.degree);
+  std::cout << fmt::format("{:>6} {:>8} {:>10} {:>10}\n", "point", "strain", "DEM u_z", "FEM u_z");
+  for (std::size_t p = 0; p < r.dem_u.ids.size(); ++p)
+    std::cout << fmt::format("{:>6} {:>8.4f} {:>10.4f} {:>10.4f}\n", r.dem_u.ids[p], c.loading.strains.back(),
+                             r.dem_u.u[p].back()[2], r.fem_u.u[p].back()[2]);
+  std::cout << fmt::format("rel. RMS u_z {:.4f} (pre-contact {:.4f} over {} strains), max |diff| {:.4f} voxels, DEM pore-closing contact {}\n",
+                           metrics.rel_rms_uz, metrics.pre_contact_rel_rms_uz, metrics.pre_contact_strains, metrics.max_abs_uz,
+                           metrics.contact_onset_strain < 0 ? std::string("none") : fmt::format("{:.4f}", metrics.contact_onset_strain));
+  if (section_points > 0)
+    std::cout << fmt::format("section plane ({} solid voxels): rel. RMS u_z {:.4f} (pre-contact {:.4f})\n", section_points,
+                             r.section_metrics.rel_rms_uz, r.section_metrics.pre_contact_rel_rms_uz);
+  std::cout << fmt::format("FEM self-contact (solid penetrates itself) at strain {}\n",
+                           fem.self_contact ? fmt::format("{:.4f}", fem.self_contact->strain) : std::string("none up to the last strain"));
+  if (!reference_error.is_null())
+    std::cout << fmt::format("FEM reference (mesh sizes x{:.3g}, {} DoFs) error estimate: rel. RMS u_z {:.4f}{}{}\n",
+                             reference_error["reference_mesh_scale"].get<double>(), fem.result.dofs,
+                             reference_error["rel_rms_uz"].get<double>(),
+                             reference_error.contains("converged")
+                                 ? fmt::format(" ({} a tenth of the tolerance, {:.4f})",
+                                               reference_error["converged"].get<bool>() ? "within" : "NOT within",
+                                               reference_error["limit"].get<double>())
+                                 : std::string(),
+                             search.stopped_by.empty() ? std::string() : "; refinement stopped: " + search.stopped_by);
+  const nlohmann::json& split = summary["split"];
+  if (split.is_object() && split.contains("reason"))
+    std::cout << "split: " << split["reason"].get<std::string>() << "\n";
+  else if (split.is_object())
+    std::cout << (split.contains("error") ? fmt::format("split: no FEM on the union of the spheres ({})\n", split["error"].get<std::string>())
+                                          : fmt::format("split (FEM on the union of the spheres, IoU {:.3f} with the solid): geometry {:.4f} "
+                                                        "(pre-contact {:.4f}), bond network {:.4f} (pre-contact {:.4f})\n",
+                                                        split["union_iou"].get<double>(), split["geometry_rel_rms_uz"].get<double>(),
+                                                        split["geometry_pre_contact_rel_rms_uz"].get<double>(),
+                                                        split["network_rel_rms_uz"].get<double>(),
+                                                        split["network_pre_contact_rel_rms_uz"].get<double>()));
+  if (summary["modulus"].contains("stiffness_scale"))
+    std::cout << fmt::format("E_eff: FEM {:.4g} Pa, DEM {:.4g} Pa -> DEM moduli x {:.4g} to match\n", fem.result.effective_modulus,
+                             dem.effective_modulus, summary["modulus"]["stiffness_scale"].get<double>());
+  std::cout << (!r.has_tolerances ? "NOT JUDGED (the case has no [tolerances])"
+                : !r.judged       ? "NOT JUDGED: the FEM reference is not converged within the case's budget"
+                : r.pass          ? "PASS"
+                                  : "OUTSIDE TOLERANCE")
+            << " -> " << out << "\n";
+}
+
 }  // namespace
 
 int validate_case(const ValidateOptions& options) {
@@ -175,168 +354,30 @@ int validate_case(const ValidateOptions& options) {
   fem::on_root_then_share([&] { dem_task.wait(); });  // a DEM error reaches every rank
   stage_s["spheres"] = dem.spheres_s;
   stage_s["dem"] = dem.dem_s;
-  // Compare at the control points (rank 0).
-  PointDisplacements dem_u, fem_u;
-  Metrics metrics, section_metrics;
-  double window_end = -1;
-  const Tolerances& tol = c.tolerances;
-  const bool has_tolerances = tol.pre_contact_rel_rms_uz >= 0 || tol.rel_rms_uz >= 0 || tol.max_abs_uz >= 0;
-  const bool judged_any = has_tolerances && search.converged;
-  bool pass = true;
-  nlohmann::json judged = nlohmann::json::object();
-  if (root) {
-    dem_u = control_point_displacements(c, sample, dem.u);
-    fem_u = control_point_displacements(c, sample, fem.u);
-    window_end = pre_contact_window_end(c, dem.pore_closing_strain, fem.self_contact ? fem.self_contact->strain : -1);
-    metrics = compare(dem_u, fem_u, window_end);
-    metrics.contact_onset_strain = dem.pore_closing_strain;
-    const PointDisplacements dem_section = section_point_displacements(c, sample, dem.u);
-    const PointDisplacements fem_section = section_point_displacements(c, sample, fem.u);
-    if (!sample.section_points.empty()) {
-      section_metrics = compare(dem_section, fem_section, window_end);
-      section_metrics.contact_onset_strain = dem.pore_closing_strain;
-    }
-    write_displacements_csv(out + "/displacements.csv", dem_u, fem_u);
-    write_section_csv(out + "/section_uz.csv", c, dem_section, fem_section);
-    auto judge = [&](const char* name, double value, double limit) {
-      if (limit < 0) return;
-      judged[name] = {{"value", value}, {"limit", limit}, {"pass", value <= limit}};
-      pass = pass && value <= limit;
-    };
-    judge("pre_contact_rel_rms_uz", metrics.pre_contact_rel_rms_uz, tol.pre_contact_rel_rms_uz);
-    judge("rel_rms_uz", metrics.rel_rms_uz, tol.rel_rms_uz);
-    judge("max_abs_uz", metrics.max_abs_uz, tol.max_abs_uz);
-  }
-  // Where the DEM is outside tolerance (or --split asks), the FEM on the union of its spheres says how much of
-  // the discrepancy is the sphere model's geometry and how much the bond network's mechanics (issue 13 item 3).
-  // Bonds on the solid's necks take their sections and the plates' faces from the voxel solid itself, so until
-  // pores close the DEM's geometry is that solid and there is nothing to split off.
-  nlohmann::json split = nullptr;
-  const bool neck_bonds = root && c.dem.engine.bond_rule == dem::BondRule::kSolidNeck;
-  if (fem::broadcast_flag((options.split || (judged_any && !pass)) && !neck_bonds)) {
-    const double t_split = wall_seconds();
-    split = sphere_union_split(c, sample, dem, dem_u, fem_u, window_end);
-    stage_s["split"] = wall_seconds() - t_split;
-  } else if (neck_bonds && (options.split || (judged_any && !pass))) {
-    split = {{"applies", false},
-             {"reason", "bond_rule = solid_neck: the bonds' sections and the plates' faces are the voxel solid's own, so the "
-                        "DEM's geometry is the voxel solid and the whole discrepancy is the bond network's (its cells: "
-                        "spheres.r_max, spheres.auto_spheres_per_solid_voxel)"}};
-  }
+
+  const Comparison comparison = compare_models(c, sample, dem, fem, search.converged, out);
+  const nlohmann::json split = split_discrepancy(options, c, sample, dem, comparison, stage_s);
   if (!root) return kExitOk;
 
   // The reference must be converged to a tenth of the tolerance it judges (issue 5 §2, issue 13 item 2).
   const nlohmann::json reference_error = to_json(search, c);
-
-  nlohmann::json moved = nlohmann::json::array();
-  for (const ResolvedPoint& p : sample.control_points)
-    if (p.moved) moved.push_back({{"id", p.point.id}, {"requested", p.requested}, {"used", p.point.xyz}, {"moved_by", p.moved_by}});
-  const nlohmann::json fem_json = fem::to_json(fem.result);
-  nlohmann::json summary;
-  summary["case"] = c.name;
-  summary["pass"] = judged_any ? nlohmann::json(pass) : nlohmann::json(nullptr);
-  summary["verdict"] = !has_tolerances      ? "not judged: the case has no [tolerances]"
-                       : !search.converged ? "not judged: reference not converged"
-                       : pass              ? "pass"
-                                           : "outside tolerance";
-  summary["pre_contact_window_end"] = window_end;
-  summary["solid_fraction"] = double(sample.solid.count_solid()) / double(sample.solid.size());
-  summary["quick"] = options.quick;
-  summary["dem"] = {{"spheres", dem.spheres},
-                    {"sphere_model", sphere_model},
-                    {"bonds", dem.summary["bonds"]},
-                    {"steps", dem.summary["steps"]},
-                    {"wall_s", dem.summary["wall_s"]},
-                    {"volume_loss", dem.volume_loss},
-                    {"first_contact_strain", dem.summary["first_contact_strain"]},
-                    {"pore_closing_contact_strain", dem.summary["pore_closing_contact_strain"]},
-                    {"pore_closing_contact", dem.summary["pore_closing_contact"]},
-                    {"quasi_static_index", dem.summary["quasi_static_index"]},
-                    {"records", dem.summary["records"]},
-                    {"records_not_in_equilibrium", dem.summary["records_not_in_equilibrium"]},
-                    {"bond_network", dem.sphere_stats.value("bond_network", nlohmann::json(nullptr))}};
-  summary["fem"] = {{"cells", fem.result.cells},
-                    {"dofs", fem.result.dofs},
-                    {"degree", fem.result.degree},
-                    {"iterations", fem.result.iterations},
-                    {"effective_modulus", fem.result.effective_modulus},
-                    {"wall_s", fem.result.wall_s},
-                    {"discretisation_error", reference_error},
-                    {"vtu_mesh_scale", 1.0},
-                    {"self_contact", self_contact_json(fem)}};
-  summary["modulus"] = modulus_calibration(dem, c.dem, fem.result.effective_modulus);
-  summary["metrics"] = to_json(metrics);
-  // The same figures over the section plane's solid voxels: a field where the control points are a sample of
-  // four, so a point in a thin feature does not decide what the user reads about the whole model.
-  summary["section_metrics"] = sample.section_points.empty() ? nlohmann::json(nullptr) : to_json(section_metrics);
-  if (!sample.section_points.empty()) summary["section_metrics"]["points"] = sample.section_points.size();
-  summary["split"] = split;
-  summary["predicted_contact_strain"] = c.geometry.predicted_contact_strain;
-  summary["points"] = points_json(dem_u, fem_u);
-  summary["points_moved_from_pore"] = moved;
-  summary["tolerances"] = judged;
-  summary["solid_cleaning"] = meshing::to_json(sample.cleaning);
-  summary["mesh"] = meshing::to_json(fem.mesh_report);
-  summary["versions"] = fem_json.value("versions", nlohmann::json::object());
-  summary["versions"]["demfem"] = demfem_version();
+  nlohmann::json summary = validation_summary(options, c, sample, dem, sphere_model, fem, reference_error, comparison, split);
   summary["stage_wall_s"] = stage_s;
   summary["stages_note"] = "spheres + dem run on their own thread while mesh, fem and reference_check run";
   summary["wall_s"] = wall_seconds() - t_start;
   write_json(out + "/summary.json", summary);
   nlohmann::json run = validate_run_info(options, c.resolved_path);
   run["dem"] = dem.summary;
-  run["fem"] = fem_json;
+  run["fem"] = fem::to_json(fem.result);
   run["spheres"] = dem.sphere_stats;
   run["mesh_options"] = meshing::to_json(fem.mesh_options);
   run["stage_wall_s"] = stage_s;
   write_json(out + "/run.json", run);
 
   draw_plot("plot_validation.py", {out});
-
-  std::cout << fmt::format("\n{}: DEM {} spheres, {} steps | FEM {} cells, {} DoFs (P{})\n", c.name, dem.spheres,
-                           dem.steps, fem.result.cells, fem.result.dofs, fem.result.degree);
-  std::cout << fmt::format("{:>6} {:>8} {:>10} {:>10}\n", "point", "strain", "DEM u_z", "FEM u_z");
-  for (std::size_t p = 0; p < dem_u.ids.size(); ++p)
-    std::cout << fmt::format("{:>6} {:>8.4f} {:>10.4f} {:>10.4f}\n", dem_u.ids[p], strains.back(), dem_u.u[p].back()[2],
-                             fem_u.u[p].back()[2]);
-  std::cout << fmt::format("rel. RMS u_z {:.4f} (pre-contact {:.4f} over {} strains), max |diff| {:.4f} voxels, DEM pore-closing contact {}\n",
-                           metrics.rel_rms_uz, metrics.pre_contact_rel_rms_uz, metrics.pre_contact_strains, metrics.max_abs_uz,
-                           metrics.contact_onset_strain < 0 ? std::string("none") : fmt::format("{:.4f}", metrics.contact_onset_strain));
-  if (!sample.section_points.empty())
-    std::cout << fmt::format("section plane ({} solid voxels): rel. RMS u_z {:.4f} (pre-contact {:.4f})\n", sample.section_points.size(),
-                             section_metrics.rel_rms_uz, section_metrics.pre_contact_rel_rms_uz);
-  std::cout << fmt::format("FEM self-contact (solid penetrates itself) at strain {}\n",
-                           fem.self_contact ? fmt::format("{:.4f}", fem.self_contact->strain) : std::string("none up to the last strain"));
-  if (!reference_error.is_null())
-    std::cout << fmt::format("FEM reference (mesh sizes x{:.3g}, {} DoFs) error estimate: rel. RMS u_z {:.4f}{}{}\n",
-                             reference_error["reference_mesh_scale"].get<double>(), fem.result.dofs,
-                             reference_error["rel_rms_uz"].get<double>(),
-                             reference_error.contains("converged")
-                                 ? fmt::format(" ({} a tenth of the tolerance, {:.4f})",
-                                               reference_error["converged"].get<bool>() ? "within" : "NOT within",
-                                               reference_error["limit"].get<double>())
-                                 : std::string(),
-                             search.stopped_by.empty() ? std::string() : "; refinement stopped: " + search.stopped_by);
-  if (split.is_object() && split.contains("reason"))
-    std::cout << "split: " << split["reason"].get<std::string>() << "\n";
-  else if (split.is_object())
-    std::cout << (split.contains("error") ? fmt::format("split: no FEM on the union of the spheres ({})\n", split["error"].get<std::string>())
-                                          : fmt::format("split (FEM on the union of the spheres, IoU {:.3f} with the solid): geometry {:.4f} "
-                                                        "(pre-contact {:.4f}), bond network {:.4f} (pre-contact {:.4f})\n",
-                                                        split["union_iou"].get<double>(), split["geometry_rel_rms_uz"].get<double>(),
-                                                        split["geometry_pre_contact_rel_rms_uz"].get<double>(),
-                                                        split["network_rel_rms_uz"].get<double>(),
-                                                        split["network_pre_contact_rel_rms_uz"].get<double>()));
-  if (summary["modulus"].contains("stiffness_scale"))
-    std::cout << fmt::format("E_eff: FEM {:.4g} Pa, DEM {:.4g} Pa -> DEM moduli x {:.4g} to match\n", fem.result.effective_modulus,
-                             dem.effective_modulus, summary["modulus"]["stiffness_scale"].get<double>());
-  std::cout << (!has_tolerances       ? "NOT JUDGED (the case has no [tolerances])"
-                : !search.converged ? "NOT JUDGED: the FEM reference is not converged within the case's budget"
-                : pass              ? "PASS"
-                                    : "OUTSIDE TOLERANCE")
-            << " -> " << out << "\n";
-  if (has_tolerances && !search.converged) return kExitNotJudged;
-  return pass ? kExitOk : kExitOutsideTolerance;
+  print_report(c, dem, fem, search, reference_error, comparison, summary, sample.section_points.size(), out);
+  if (comparison.has_tolerances && !comparison.judged) return kExitNotJudged;
+  return comparison.pass ? kExitOk : kExitOutsideTolerance;
 }
 
 }  // namespace demfem::validation
