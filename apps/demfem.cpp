@@ -20,6 +20,7 @@
 #include "demfem/common/run_info.hpp"
 #include "demfem/dem/cli.hpp"
 #include "demfem/meshing/cli.hpp"
+#include "demfem/properties/cli.hpp"
 #ifdef DEMFEM_WITH_FEM
 #include "demfem/fem/cli.hpp"
 #include "demfem/meshing/tets_cli.hpp"
@@ -66,6 +67,7 @@ int main(int argc, char** argv) {
     int exit_code = demfem::kExitOk;
     demfem::meshing::add_commands(app, exit_code);
     demfem::dem::add_commands(app, exit_code);
+    demfem::properties::add_commands(app, exit_code);
 #ifdef DEMFEM_WITH_FEM
     add_forwarded_command(app, "mesh", demfem::meshing::kMeshCommandSummary, "demfem-fem", argv[0]);
     add_forwarded_command(app, "fem", demfem::fem::kFemCommandSummary, "demfem-fem", argv[0]);

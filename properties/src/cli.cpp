@@ -1,0 +1,116 @@
+#include "demfem/properties/cli.hpp"
+
+#include <iostream>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "demfem/common/cli_exit.hpp"
+#include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
+#include "demfem/meshing/image_cli.hpp"
+#include "demfem/properties/descriptors.hpp"
+
+namespace demfem::properties {
+namespace {
+
+const std::vector<std::string> kProperties = {"porosity", "specific_surface_area", "characteristic_lengths",
+                                              "lacunarity", "fractal_dimension", "succolarity"};
+
+/// The descriptors asked for (every one for an empty list), each with its definition and units, as JSON.
+nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::string>& only, std::size_t correlation_range) {
+  const auto wanted = [&](const std::string& name) { return only.empty() || only.count(name) > 0; };
+  nlohmann::json j;
+  if (wanted("porosity"))
+    j["porosity"] = {{"value", porosity(image)}, {"units", "1"}, {"definition", "pore voxels / all voxels"}};
+  if (wanted("specific_surface_area")) {
+    const double faces = specific_surface_area(image);
+    j["specific_surface_area"] = {{"value", faces},
+                                  {"isotropic_estimate", 2.0 / 3.0 * faces},
+                                  {"units", "1/voxel"},
+                                  {"definition", "pore-solid voxel faces / all voxels; isotropic_estimate = 2/3 of it"}};
+  }
+  if (wanted("characteristic_lengths")) {
+    const std::vector<double> s2 = two_point_correlation(image, correlation_range);
+    const CharacteristicLengths l = characteristic_lengths(s2);
+    j["characteristic_length_1"] = {{"value", l.first}, {"units", "voxel"},
+                                    {"definition", "integral of S2(r) - phi^2 from 0 to its first zero"}};
+    j["characteristic_length_2"] = {{"value", l.second}, {"units", "voxel"},
+                                    {"definition", "(integral of (S2(r) - phi^2) r from 0 to its first zero)^(1/2)"}};
+    j["two_point_correlation"] = {{"r", nlohmann::json::array()}, {"s2", s2}, {"zero_crossing", l.zero_crossing},
+                                  {"definition", "P(x and x + r e_a both pore), axes x, y, z averaged, non-periodic"}};
+    for (std::size_t r = 0; r < s2.size(); ++r) j["two_point_correlation"]["r"].push_back(r);
+  }
+  if (wanted("lacunarity")) {
+    nlohmann::json curve = nlohmann::json::array();
+    for (std::size_t box = 1; box <= 16; box *= 2) {
+      const Lacunarity l = lacunarity(image, box);
+      curve.push_back({{"box", box}, {"lacunarity", l.value}, {"normalised", l.normalised}});
+    }
+    const Lacunarity at4 = lacunarity(image, 4);
+    j["lacunarity"] = {{"value", at4.normalised},
+                       {"box", 4},
+                       {"gliding_box", at4.value},
+                       {"curve", curve},
+                       {"units", "1"},
+                       {"definition", "gliding box <M^2>/<M>^2 of the pore voxels M in a box; value = (that - 1) phi / (1 - phi)"}};
+  }
+  if (wanted("fractal_dimension")) {
+    const FractalDimension d = fractal_dimension(image);
+    j["fractal_dimension"] = {{"value", d.value}, {"box_sides", d.sides}, {"boxes", d.boxes}, {"units", "1"},
+                              {"definition", "least-squares slope of ln N(s) against ln 1/s, N(s) = tiled boxes holding both phases"}};
+  }
+  if (wanted("succolarity")) {
+    const Succolarity s = succolarity(image, 5);
+    j["succolarity"] = {{"value", s.value}, {"box", s.box}, {"wet_porosity", s.wet_porosity}, {"units", "1"},
+                        {"definition", "flood from the x = 0 face; sum over boxes of wet fraction x depth / sum of depths"}};
+  }
+  return j;
+}
+
+}  // namespace
+
+void add_commands(CLI::App& app, int& exit_code) {
+  struct Args {
+    meshing::ImageArgs image;
+    std::string out, only;
+    std::size_t correlation_range = 50;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand(
+      "properties", "pore-space descriptors of a binary image: porosity, specific surface, S2 lengths, lacunarity, "
+                    "fractal dimension, succolarity (issue 16; LBM permeability and tortuosity to come)");
+  meshing::add_image_options(cmd, args->image);
+  cmd->add_option("--out", args->out, "the descriptors as JSON")->required();
+  cmd->add_option("--only", args->only, "comma-separated subset of: porosity, specific_surface_area, characteristic_lengths, "
+                                        "lacunarity, fractal_dimension, succolarity");
+  cmd->add_option("--correlation-range", args->correlation_range, "largest r of S2 (voxels)")->capture_default_str()->check(CLI::Range(1, 100000));
+  cmd->callback([args, &exit_code] {
+    const double t0 = wall_seconds();
+    std::set<std::string> only;
+    for (std::size_t start = 0; !args->only.empty() && start <= args->only.size();) {
+      const std::size_t comma = std::min(args->only.find(',', start), args->only.size());
+      const std::string name = args->only.substr(start, comma - start);
+      if (std::find(kProperties.begin(), kProperties.end(), name) == kProperties.end())
+        throw InputError(fmt::format("--only: '{}' is not one of {}", name, fmt::join(kProperties, ", ")));
+      only.insert(name);
+      start = comma + 1;
+    }
+    const meshing::VoxelImage image = args->image.read();
+    nlohmann::json json = run_info();
+    json["image"] = {{"path", args->image.path}, {"dims", image.dims}, {"voxel_size_m", image.voxel_size_m},
+                     {"pore", "every voxel that is not solid"}};
+    json["properties"] = measure(image, only, args->correlation_range);
+    json["wall_s"] = wall_seconds() - t0;
+    write_json(args->out, json);
+    std::cout << fmt::format("{}: {} x {} x {}, descriptors in {:.2f} s -> {}\n", args->image.path, image.nx(), image.ny(),
+                             image.nz(), wall_seconds() - t0, args->out);
+    exit_code = kExitOk;
+  });
+}
+
+}  // namespace demfem::properties

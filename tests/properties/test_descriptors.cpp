@@ -1,0 +1,162 @@
+// The descriptors of properties/descriptors.hpp on images whose values are known exactly, and against direct
+// (brute-force) evaluations of their definitions on a random image.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <nlohmann/json.hpp>
+
+#include "../support/run_command.hpp"
+#include "demfem/properties/descriptors.hpp"
+
+namespace demfem::properties {
+namespace {
+
+meshing::VoxelImage image_of(std::int64_t nx, std::int64_t ny, std::int64_t nz, std::uint8_t value) {
+  meshing::VoxelImage image;
+  image.dims = {nx, ny, nz};
+  image.data.assign(image.size(), value);
+  return image;
+}
+
+meshing::VoxelImage random_image(std::int64_t n, double solid_fraction, unsigned seed) {
+  meshing::VoxelImage image = image_of(n, n, n, 0);
+  std::mt19937 rng(seed);
+  std::bernoulli_distribution solid(solid_fraction);
+  for (auto& v : image.data) v = solid(rng) ? 1 : 0;
+  return image;
+}
+
+bool pore(const meshing::VoxelImage& image, std::int64_t i, std::int64_t j, std::int64_t k) { return !image.solid(i, j, k); }
+
+TEST(Descriptors, OnePoreVoxelInASolidCube) {
+  meshing::VoxelImage image = image_of(3, 3, 3, 1);
+  image.data[image.index(1, 1, 1)] = 0;
+  EXPECT_DOUBLE_EQ(porosity(image), 1.0 / 27);
+  EXPECT_DOUBLE_EQ(specific_surface_area(image), 6.0 / 27);  // its six faces
+}
+
+TEST(Descriptors, TwoPointCorrelationIsTheDirectCountAveragedOverTheAxes) {
+  const meshing::VoxelImage image = random_image(9, 0.6, 3);
+  const std::vector<double> s2 = two_point_correlation(image, 8);
+  EXPECT_DOUBLE_EQ(s2[0], porosity(image));
+  for (std::size_t r = 1; r <= 8; ++r) {
+    double sum = 0;
+    for (int a = 0; a < 3; ++a) {
+      double both = 0, pairs = 0;
+      for (std::int64_t k = 0; k < 9; ++k)
+        for (std::int64_t j = 0; j < 9; ++j)
+          for (std::int64_t i = 0; i < 9; ++i) {
+            std::int64_t q[3] = {i, j, k};
+            q[a] += std::int64_t(r);
+            if (q[a] >= 9) continue;
+            pairs += 1;
+            both += pore(image, i, j, k) && pore(image, q[0], q[1], q[2]);
+          }
+      sum += both / pairs;
+    }
+    EXPECT_NEAR(s2[r], sum / 3, 1e-15) << "r " << r;
+  }
+}
+
+TEST(Descriptors, CharacteristicLengthsIntegrateToTheFirstZeroOfTheCovariance) {
+  // phi = 0.5: S2 - phi^2 = 0.25, 0.1, -0.1 falls to zero at r = 1.5.
+  const CharacteristicLengths l = characteristic_lengths({0.5, 0.35, 0.15, 0.3});
+  EXPECT_NEAR(l.first, (0.25 + 0.1) / 2 + 0.1 * 0.5 / 2, 1e-15);
+  EXPECT_NEAR(l.second, std::sqrt(0.1 / 2 + 0.1 * (0.5 / 2 + 0.25 / 6)), 1e-15);
+  EXPECT_EQ(l.zero_crossing, 2u);
+  const CharacteristicLengths none = characteristic_lengths({1.0, 1.0});  // all pore
+  EXPECT_EQ(none.first, 0.0);
+}
+
+TEST(Descriptors, LacunarityIsOneOverPorosityAtOneVoxelAndTheBoxMomentsBeyond) {
+  const meshing::VoxelImage image = random_image(10, 0.7, 5);
+  const double phi = porosity(image);
+  EXPECT_NEAR(lacunarity(image, 1).value, 1.0 / phi, 1e-12);
+  EXPECT_NEAR(lacunarity(image, 1).normalised, 1.0, 1e-12);
+  for (const std::size_t r : {2u, 3u, 5u}) {
+    double sum = 0, sum2 = 0, n = 0;
+    const auto s = std::int64_t(r);
+    for (std::int64_t k = 0; k + s <= 10; ++k)
+      for (std::int64_t j = 0; j + s <= 10; ++j)
+        for (std::int64_t i = 0; i + s <= 10; ++i) {
+          double m = 0;
+          for (std::int64_t c = k; c < k + s; ++c)
+            for (std::int64_t b = j; b < j + s; ++b)
+              for (std::int64_t a = i; a < i + s; ++a) m += pore(image, a, b, c);
+          sum += m, sum2 += m * m, n += 1;
+        }
+    const double expected = (sum2 / n) / ((sum / n) * (sum / n));
+    EXPECT_NEAR(lacunarity(image, r).value, expected, 1e-12) << "box " << r;
+    EXPECT_NEAR(lacunarity(image, r).normalised, (expected - 1) * phi / (1 - phi), 1e-12);
+  }
+  // A checkerboard puts exactly half a 2-box in pore wherever the box is: no variance.
+  meshing::VoxelImage checker = image_of(8, 8, 8, 0);
+  for (std::int64_t k = 0; k < 8; ++k)
+    for (std::int64_t j = 0; j < 8; ++j)
+      for (std::int64_t i = 0; i < 8; ++i) checker.data[checker.index(i, j, k)] = (i + j + k) % 2;
+  EXPECT_NEAR(lacunarity(checker, 2).value, 1.0, 1e-15);
+}
+
+TEST(Descriptors, FractalDimensionOfAPlaneIsTwoAndOfAFilledMixtureThree) {
+  // A plane interface between x = 6 and 7: N(s) = (20 / s)^2 for these sides.
+  meshing::VoxelImage plane = image_of(20, 20, 20, 0);
+  for (std::int64_t k = 0; k < 20; ++k)
+    for (std::int64_t j = 0; j < 20; ++j)
+      for (std::int64_t i = 0; i < 7; ++i) plane.data[plane.index(i, j, k)] = 1;
+  const FractalDimension d2 = fractal_dimension(plane, {2, 4, 5, 10, 20});
+  EXPECT_EQ(d2.boxes, (std::vector<std::size_t>{100, 25, 16, 4, 1}));
+  EXPECT_NEAR(d2.value, 2.0, 1e-12);
+  meshing::VoxelImage checker = image_of(20, 20, 20, 0);
+  for (std::int64_t k = 0; k < 20; ++k)
+    for (std::int64_t j = 0; j < 20; ++j)
+      for (std::int64_t i = 0; i < 20; ++i) checker.data[checker.index(i, j, k)] = (i + j + k) % 2;
+  EXPECT_NEAR(fractal_dimension(checker, {2, 4, 5, 10, 20}).value, 3.0, 1e-12);
+  // PoreSpy's default sides for a 200-voxel image (properties.md §4.4).
+  EXPECT_EQ(fractal_dimension(image_of(200, 200, 200, 0)).sides,
+            (std::vector<std::size_t>{10, 13, 19, 27, 37, 52, 73, 102, 143, 200}));
+}
+
+TEST(Descriptors, SuccolarityWeighsTheWetBoxesByTheirDepth) {
+  meshing::VoxelImage open = image_of(10, 10, 10, 0);
+  EXPECT_NEAR(succolarity(open).value, 1.0, 1e-15);
+  EXPECT_NEAR(succolarity(open).wet_porosity, 1.0, 1e-15);
+  // A solid wall at x = 5: the boxes before it are wet (depth 2.5), those behind it dry (depth 7.5).
+  for (std::int64_t k = 0; k < 10; ++k)
+    for (std::int64_t j = 0; j < 10; ++j) open.data[open.index(5, j, k)] = 1;
+  const Succolarity walled = succolarity(open);
+  EXPECT_NEAR(walled.value, 4 * 2.5 / (4 * 2.5 + 4 * 7.5), 1e-15);
+  EXPECT_NEAR(walled.wet_porosity, 0.5, 1e-15);
+}
+
+TEST(Descriptors, ThePropertiesCommandWritesEachDescriptorWithItsDefinition) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "demfem_test_properties";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const meshing::VoxelImage image = random_image(12, 0.7, 9);
+  std::ofstream((dir / "rock.raw").string(), std::ios::binary)
+      .write(reinterpret_cast<const char*>(image.data.data()), std::streamsize(image.data.size()));
+  const std::string base = std::string(DEMFEM_BINARY) + " properties " + (dir / "rock.raw").string() + " --dims 12 12 12 --out ";
+  const testing::CommandResult ok = testing::run_command(base + (dir / "props.json").string());
+  ASSERT_EQ(ok.status, 0) << ok.output;
+  const nlohmann::json props = nlohmann::json::parse(std::ifstream((dir / "props.json").string()))["properties"];
+  EXPECT_DOUBLE_EQ(props["porosity"]["value"].get<double>(), porosity(image));
+  for (const char* key : {"specific_surface_area", "characteristic_length_1", "characteristic_length_2", "lacunarity",
+                          "fractal_dimension", "succolarity"}) {
+    EXPECT_TRUE(props[key].contains("value")) << key;
+    EXPECT_TRUE(props[key].contains("definition")) << key;
+  }
+  // --only picks; a name it does not know is refused with exit 2 and nothing written.
+  ASSERT_EQ(testing::run_command(base + (dir / "phi.json").string() + " --only porosity").status, 0);
+  EXPECT_EQ(nlohmann::json::parse(std::ifstream((dir / "phi.json").string()))["properties"].size(), 1u);
+  const testing::CommandResult bad = testing::run_command(base + (dir / "bad.json").string() + " --only permeability");
+  EXPECT_EQ(bad.status, 2) << bad.output;
+  EXPECT_NE(bad.output.find("'permeability' is not one of"), std::string::npos) << bad.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad.json"));
+}
+
+}  // namespace
+}  // namespace demfem::properties
