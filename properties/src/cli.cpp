@@ -1,5 +1,6 @@
 #include "demfem/properties/cli.hpp"
 
+#include <cmath>
 #include <iostream>
 #include <memory>
 #include <set>
@@ -14,15 +15,18 @@
 #include "demfem/common/run_info.hpp"
 #include "demfem/meshing/image_cli.hpp"
 #include "demfem/properties/descriptors.hpp"
+#include "demfem/properties/permeability.hpp"
 
 namespace demfem::properties {
 namespace {
 
-const std::vector<std::string> kProperties = {"porosity", "specific_surface_area", "characteristic_lengths",
-                                              "lacunarity", "fractal_dimension", "succolarity"};
+const std::vector<std::string> kProperties = {"porosity",   "specific_surface_area", "characteristic_lengths",
+                                              "lacunarity", "fractal_dimension",     "succolarity",
+                                              "permeability"};
 
 /// The descriptors asked for (every one for an empty list), each with its definition and units, as JSON.
-nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::string>& only, std::size_t correlation_range) {
+nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::string>& only, std::size_t correlation_range,
+                       const LbmOptions& lbm) {
   const auto wanted = [&](const std::string& name) { return only.empty() || only.count(name) > 0; };
   nlohmann::json j;
   if (wanted("porosity"))
@@ -69,6 +73,32 @@ nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::str
     j["succolarity"] = {{"value", s.value}, {"box", s.box}, {"wet_porosity", s.wet_porosity}, {"units", "1"},
                         {"definition", "flood from the x = 0 face; sum over boxes of wet fraction x depth / sum of depths"}};
   }
+  if (wanted("permeability")) {
+    const PermeabilityResult k = lbm_permeability(image, lbm, [](std::size_t step, double value) {
+      if (step % 1000 == 0) std::cout << fmt::format("lbm: step {}, k = {:.6g} voxel^2\n", step, value) << std::flush;
+    });
+    const double dx = image.voxel_size_m;
+    j["permeability_voxel2"] = {{"value", k.permeability}, {"units", "voxel^2"},
+                                {"definition", "nu <u_x> / g, <> over every voxel (solid 0); D3Q19 TRT LBM, body force along x, "
+                                               "periodic x, bounce-back walls on the other faces"}};
+    j["permeability_m2"] = {{"value", dx > 0 ? nlohmann::json(k.permeability * dx * dx) : nlohmann::json(nullptr)},
+                            {"units", "m^2"},
+                            {"definition", dx > 0 ? "permeability_voxel2 x voxel_size^2" : "needs the voxel size (--voxel-size)"}};
+    j["tortuosity"] = {{"value", std::isfinite(k.tortuosity) ? nlohmann::json(k.tortuosity) : nlohmann::json(nullptr)},
+                       {"units", "1"},
+                       {"definition", "<|u|> / <u_x> over the pore space (Duda, Koza & Matyka 2011), from the LBM field"}};
+    j["lbm"] = {{"tau", lbm.tau},
+                {"magic_parameter", 3.0 / 16.0},
+                {"force", lbm.force},
+                {"tolerance", lbm.tolerance},
+                {"check_every", lbm.check_every},
+                {"steps", k.steps},
+                {"converged", k.converged},
+                {"relative_change", k.relative_change},
+                {"flux_nonuniformity", k.flux_nonuniformity},
+                {"percolating_porosity", k.percolating_porosity},
+                {"note", "pore voxels not joined to both x faces carry no flow and are left out"}};
+  }
   return j;
 }
 
@@ -79,15 +109,20 @@ void add_commands(CLI::App& app, int& exit_code) {
     meshing::ImageArgs image;
     std::string out, only;
     std::size_t correlation_range = 50;
+    LbmOptions lbm;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
       "properties", "pore-space descriptors of a binary image: porosity, specific surface, S2 lengths, lacunarity, "
-                    "fractal dimension, succolarity (issue 16; LBM permeability and tortuosity to come)");
+                    "fractal dimension, succolarity, LBM permeability and tortuosity (issue 16)");
   meshing::add_image_options(cmd, args->image);
   cmd->add_option("--out", args->out, "the descriptors as JSON")->required();
   cmd->add_option("--only", args->only, "comma-separated subset of: porosity, specific_surface_area, characteristic_lengths, "
-                                        "lacunarity, fractal_dimension, succolarity");
+                                        "lacunarity, fractal_dimension, succolarity, permeability");
+  cmd->add_option("--lbm-tau", args->lbm.tau, "LBM relaxation time (k does not depend on it)")->capture_default_str();
+  cmd->add_option("--lbm-tolerance", args->lbm.tolerance, "LBM stops when k changes by less than this per 100 steps")
+      ->capture_default_str();
+  cmd->add_option("--lbm-max-steps", args->lbm.max_steps, "LBM step limit")->capture_default_str();
   cmd->add_option("--correlation-range", args->correlation_range, "largest r of S2 (voxels)")->capture_default_str()->check(CLI::Range(1, 100000));
   cmd->callback([args, &exit_code] {
     const double t0 = wall_seconds();
@@ -100,11 +135,12 @@ void add_commands(CLI::App& app, int& exit_code) {
       only.insert(name);
       start = comma + 1;
     }
+    args->lbm.validate();
     const meshing::VoxelImage image = args->image.read();
     nlohmann::json json = run_info();
     json["image"] = {{"path", args->image.path}, {"dims", image.dims}, {"voxel_size_m", image.voxel_size_m},
                      {"pore", "every voxel that is not solid"}};
-    json["properties"] = measure(image, only, args->correlation_range);
+    json["properties"] = measure(image, only, args->correlation_range, args->lbm);
     json["wall_s"] = wall_seconds() - t0;
     write_json(args->out, json);
     std::cout << fmt::format("{}: {} x {} x {}, descriptors in {:.2f} s -> {}\n", args->image.path, image.nx(), image.ny(),

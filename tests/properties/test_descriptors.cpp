@@ -145,16 +145,16 @@ TEST(Descriptors, ThePropertiesCommandWritesEachDescriptorWithItsDefinition) {
   const nlohmann::json props = nlohmann::json::parse(std::ifstream((dir / "props.json").string()))["properties"];
   EXPECT_DOUBLE_EQ(props["porosity"]["value"].get<double>(), porosity(image));
   for (const char* key : {"specific_surface_area", "characteristic_length_1", "characteristic_length_2", "lacunarity",
-                          "fractal_dimension", "succolarity"}) {
+                          "fractal_dimension", "succolarity", "permeability_voxel2", "permeability_m2", "tortuosity"}) {
     EXPECT_TRUE(props[key].contains("value")) << key;
     EXPECT_TRUE(props[key].contains("definition")) << key;
   }
   // --only picks; a name it does not know is refused with exit 2 and nothing written.
   ASSERT_EQ(testing::run_command(base + (dir / "phi.json").string() + " --only porosity").status, 0);
   EXPECT_EQ(nlohmann::json::parse(std::ifstream((dir / "phi.json").string()))["properties"].size(), 1u);
-  const testing::CommandResult bad = testing::run_command(base + (dir / "bad.json").string() + " --only permeability");
+  const testing::CommandResult bad = testing::run_command(base + (dir / "bad.json").string() + " --only permeance");
   EXPECT_EQ(bad.status, 2) << bad.output;
-  EXPECT_NE(bad.output.find("'permeability' is not one of"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("'permeance' is not one of"), std::string::npos) << bad.output;
   EXPECT_FALSE(std::filesystem::exists(dir / "bad.json"));
 }
 

@@ -1,0 +1,37 @@
+#pragma once
+// Absolute permeability of a binary image by the lattice Boltzmann method (issue 16; docs/research/properties.md
+// §0, §2, §6): D3Q19, two-relaxation-time collision with the magic parameter Lambda = 3/16 (so k does not depend
+// on tau), halfway bounce-back on the solid and on the four side faces, a body force along x and periodic x, as
+// the paper's set-up. Lattice units: voxel, time step, rest density 1.
+#include <cstddef>
+#include <functional>
+
+#include "demfem/meshing/image.hpp"
+
+namespace demfem::properties {
+
+struct LbmOptions {
+  double tau = 1.0;                 ///< symmetric relaxation time: nu = (tau - 1/2) / 3
+  double force = 1e-6;              ///< body force density along x (Ma << 0.1 in pores of tens of voxels)
+  double tolerance = 1e-6;          ///< converged when k changes by less than this (relative) over check_every steps
+  std::size_t check_every = 100;
+  std::size_t max_steps = 200000;
+  void validate() const;            ///< InputError naming the option
+};
+
+struct PermeabilityResult {
+  double permeability = 0;           ///< voxel^2: nu <u_x>_V / g, <>_V over every voxel of the image (solid: 0)
+  double tortuosity = 0;             ///< <|u|> / <u_x> over the pore space (Duda, Koza & Matyka 2011)
+  double percolating_porosity = 0;   ///< pore voxels joined to both x faces / all voxels (the LBM runs on these)
+  double flux_nonuniformity = 0;     ///< max |Q(x) - mean Q| / mean Q over the x slices
+  std::size_t steps = 0;
+  bool converged = false;            ///< the k criterion (tolerance per check_every steps); see flux_nonuniformity
+  double relative_change = 0;        ///< of k over the last check_every steps
+};
+
+/// Runs the LBM to steady state; `progress` (when given) is called at every check with the step and k. A pore
+/// space that does not join the x faces has k = 0 and no flow (tortuosity NaN), without iterating.
+PermeabilityResult lbm_permeability(const meshing::VoxelImage& image, const LbmOptions& options = {},
+                                    const std::function<void(std::size_t, double)>& progress = {});
+
+}  // namespace demfem::properties
