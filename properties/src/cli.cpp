@@ -51,11 +51,9 @@ nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::str
   }
   if (wanted("lacunarity")) {
     nlohmann::json curve = nlohmann::json::array();
-    for (std::size_t box = 1; box <= 16; box *= 2) {
-      const Lacunarity l = lacunarity(image, box);
-      curve.push_back({{"box", box}, {"lacunarity", l.value}, {"normalised", l.normalised}});
-    }
-    const Lacunarity at4 = lacunarity(image, 4);
+    const std::vector<Lacunarity> sides = lacunarity(image, std::vector<std::size_t>{1, 2, 4, 8, 16});
+    for (const Lacunarity& l : sides) curve.push_back({{"box", l.box}, {"lacunarity", l.value}, {"normalised", l.normalised}});
+    const Lacunarity& at4 = sides[2];
     j["lacunarity"] = {{"value", at4.normalised},
                        {"box", 4},
                        {"gliding_box", at4.value},

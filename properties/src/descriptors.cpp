@@ -116,23 +116,30 @@ CharacteristicLengths characteristic_lengths(const std::vector<double>& s2) {
   return l;
 }
 
-Lacunarity lacunarity(const meshing::VoxelImage& image, std::size_t box) {
-  Lacunarity out;
-  out.box = box;
-  const auto r = std::int64_t(box);
-  if (r < 1 || r > image.nx() || r > image.ny() || r > image.nz()) return {box, kNaN, kNaN};
+Lacunarity lacunarity(const meshing::VoxelImage& image, std::size_t box) { return lacunarity(image, std::vector<std::size_t>{box}).front(); }
+
+std::vector<Lacunarity> lacunarity(const meshing::VoxelImage& image, const std::vector<std::size_t>& boxes) {
   const PoreCounts counts(image);
-  double sum = 0, sum2 = 0, boxes = 0;
-  for (std::int64_t k = 0; k + r <= image.nz(); ++k)
-    for (std::int64_t j = 0; j + r <= image.ny(); ++j)
-      for (std::int64_t i = 0; i + r <= image.nx(); ++i) {
-        const double m = double(counts.box(i, j, k, i + r, j + r, k + r));
-        sum += m, sum2 += m * m, boxes += 1;
-      }
-  const double mean = sum / boxes, mean2 = sum2 / boxes;
-  out.value = mean > 0 ? mean2 / (mean * mean) : kNaN;
   const double phi = porosity(image);
-  out.normalised = phi > 0 && phi < 1 ? (out.value - 1.0) * phi / (1.0 - phi) : kNaN;
+  std::vector<Lacunarity> out;
+  for (const std::size_t box : boxes) {
+    const auto r = std::int64_t(box);
+    if (r < 1 || r > image.nx() || r > image.ny() || r > image.nz()) {
+      out.push_back({box, kNaN, kNaN});
+      continue;
+    }
+    double sum = 0, sum2 = 0, positions = 0;
+    for (std::int64_t k = 0; k + r <= image.nz(); ++k)
+      for (std::int64_t j = 0; j + r <= image.ny(); ++j)
+        for (std::int64_t i = 0; i + r <= image.nx(); ++i) {
+          const double m = double(counts.box(i, j, k, i + r, j + r, k + r));
+          sum += m, sum2 += m * m, positions += 1;
+        }
+    const double mean = sum / positions, mean2 = sum2 / positions;
+    Lacunarity l{box, mean > 0 ? mean2 / (mean * mean) : kNaN, kNaN};
+    if (phi > 0 && phi < 1) l.normalised = (l.value - 1.0) * phi / (1.0 - phi);
+    out.push_back(l);
+  }
   return out;
 }
 
@@ -170,15 +177,12 @@ FractalDimension fractal_dimension(const meshing::VoxelImage& image, std::vector
   return out;
 }
 
-Succolarity succolarity(const meshing::VoxelImage& image, std::size_t box) {
-  Succolarity out;
-  out.box = box;
+std::vector<std::uint8_t> wet_from_face(const meshing::VoxelImage& image, std::int64_t face) {
   std::vector<std::uint8_t> wet(image.size(), 0);
   std::vector<std::size_t> front;
   for (std::int64_t k = 0; k < image.nz(); ++k)
     for (std::int64_t j = 0; j < image.ny(); ++j)
-      if (pore(image, 0, j, k)) wet[image.index(0, j, k)] = 1, front.push_back(image.index(0, j, k));
-  std::size_t wet_count = front.size();
+      if (pore(image, face, j, k)) wet[image.index(face, j, k)] = 1, front.push_back(image.index(face, j, k));
   while (!front.empty()) {  // flood through face neighbours
     const std::size_t v = front.back();
     front.pop_back();
@@ -190,10 +194,18 @@ Succolarity succolarity(const meshing::VoxelImage& image, std::size_t box) {
       if (a < 0 || b < 0 || c < 0 || a >= image.nx() || b >= image.ny() || c >= image.nz()) continue;
       const std::size_t n = image.index(a, b, c);
       if (wet[n] || !pore(image, a, b, c)) continue;
-      wet[n] = 1, ++wet_count;
+      wet[n] = 1;
       front.push_back(n);
     }
   }
+  return wet;
+}
+
+Succolarity succolarity(const meshing::VoxelImage& image, std::size_t box) {
+  Succolarity out;
+  out.box = box;
+  const std::vector<std::uint8_t> wet = wet_from_face(image, 0);
+  const auto wet_count = std::size_t(std::count(wet.begin(), wet.end(), std::uint8_t{1}));
   out.wet_porosity = double(wet_count) / double(image.size());
   const auto s = std::int64_t(box);
   double weighted = 0, pressure = 0;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "demfem/common/error.hpp"
+#include "demfem/properties/descriptors.hpp"
 
 namespace demfem::properties {
 namespace {
@@ -22,30 +23,6 @@ constexpr std::array<double, kQ> kWeight{1.0 / 3,  1.0 / 18, 1.0 / 18, 1.0 / 18,
                                          1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36,
                                          1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36};
 constexpr double kMagic = 3.0 / 16;  // Lambda = (tau+ - 1/2)(tau- - 1/2): halfway bounce-back walls sit exactly midway
-
-/// Pore voxels joined through face neighbours to the face x = `face` (0 or nx - 1), the domain not periodic.
-std::vector<std::uint8_t> flood_from_face(const meshing::VoxelImage& image, std::int64_t face) {
-  std::vector<std::uint8_t> wet(image.size(), 0);
-  std::vector<std::size_t> front;
-  for (std::int64_t k = 0; k < image.nz(); ++k)
-    for (std::int64_t j = 0; j < image.ny(); ++j)
-      if (!image.solid(face, j, k)) wet[image.index(face, j, k)] = 1, front.push_back(image.index(face, j, k));
-  while (!front.empty()) {
-    const std::size_t v = front.back();
-    front.pop_back();
-    const std::int64_t i = std::int64_t(v) % image.nx(), j = (std::int64_t(v) / image.nx()) % image.ny(),
-                       k = std::int64_t(v) / (image.nx() * image.ny());
-    for (int d = 1; d <= 6; ++d) {
-      const std::int64_t a = i + kVelocity[d][0], b = j + kVelocity[d][1], c = k + kVelocity[d][2];
-      if (a < 0 || b < 0 || c < 0 || a >= image.nx() || b >= image.ny() || c >= image.nz()) continue;
-      const std::size_t n = image.index(a, b, c);
-      if (wet[n] || image.solid(a, b, c)) continue;
-      wet[n] = 1;
-      front.push_back(n);
-    }
-  }
-  return wet;
-}
 
 }  // namespace
 
@@ -63,7 +40,7 @@ PermeabilityResult lbm_permeability(const meshing::VoxelImage& image, const LbmO
   const std::int64_t nx = image.nx(), ny = image.ny(), nz = image.nz();
   // Only the pore space that joins both x faces carries flow; pockets and dead clusters are left out (they add no
   // flux and slow the convergence).
-  const std::vector<std::uint8_t> inlet = flood_from_face(image, 0), outlet = flood_from_face(image, nx - 1);
+  const std::vector<std::uint8_t> inlet = wet_from_face(image, 0), outlet = wet_from_face(image, nx - 1);
   std::vector<std::int32_t> cell_of(image.size(), -1);
   std::vector<std::int64_t> slice_of;  // x of each cell
   std::int32_t cells = 0;

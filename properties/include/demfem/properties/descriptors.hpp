@@ -3,6 +3,7 @@
 // chosen because they reproduce the paper's magnitudes). The pore phase is every voxel that is not solid;
 // lengths are in voxels. The LBM permeability and tortuosity are not here yet.
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "demfem/meshing/image.hpp"
@@ -36,6 +37,8 @@ struct Lacunarity {
   double value = 0, normalised = 0;
 };
 Lacunarity lacunarity(const meshing::VoxelImage& image, std::size_t box);
+/// The same for several box sides, counting the pore voxels of the image once.
+std::vector<Lacunarity> lacunarity(const meshing::VoxelImage& image, const std::vector<std::size_t>& boxes);
 
 /// Box-counting dimension of the pore-solid interface (properties.md §4.4, PoreSpy's default): boxes of the
 /// sides given tile the image from the origin (partial boxes at the far faces included), N(s) = boxes holding
@@ -47,6 +50,10 @@ struct FractalDimension {
   double value = 0;
 };
 FractalDimension fractal_dimension(const meshing::VoxelImage& image, std::vector<std::size_t> sides = {});
+
+/// Pore voxels joined through face neighbours to the face x = `face` (0 or nx - 1), the domain not periodic:
+/// 1 per wet voxel. Shared by succolarity (the flood from x = 0) and the LBM (the pore space joining both faces).
+std::vector<std::uint8_t> wet_from_face(const meshing::VoxelImage& image, std::int64_t face);
 
 /// Succolarity along +x (de Melo & Conci 2013; properties.md §4.6): pore voxels wetted by a flood from the x = 0
 /// face through face neighbours, boxes of side `box` (raster from the origin, partial boxes dropped), each with
