@@ -19,6 +19,11 @@ if(DEMFEM_NATIVE_BENCH)
   string(APPEND CMAKE_CXX_FLAGS_RELEASE " -march=x86-64-v2")
 endif()
 
+# The two kernels bound by their vector arithmetic (the DEM force pass on SIMD packs, the LBM's gathers and
+# scatters) are built for the widest vectors of the machine they are built on; -march=x86-64-v3 builds them for
+# other machines. Results do not depend on the vector width.
+set(DEMFEM_KERNEL_ARCH_FLAGS "-march=native" CACHE STRING "Target flags of the DEM engine and the LBM (Release)")
+
 # Sanitizer build (issue 14): -DDEMFEM_SANITIZE=address,undefined instruments every target of the tree (not
 # the Debian libraries); bench/fuzz.sh builds it in build-sanitize/ and runs the tests and the long fuzz loop.
 set(DEMFEM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined (empty: none)")

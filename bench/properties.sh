@@ -27,7 +27,10 @@ published = json.load(open(sys.argv[2]))
 lbm = p["lbm"]
 print(f"\n== LBM, Berea 100^3: k = {p['permeability_voxel2']['value']:.5g} voxel^2 = "
       f"{p['permeability_m2']['value'] / 9.869233e-16:.0f} mD, tortuosity {p['tortuosity']['value']:.4f}, "
-      f"{lbm['steps']} steps, {run['wall_s']:.0f} s, slice fluxes within {lbm['flux_nonuniformity']:.2e}")
+      f"tau {lbm['tau']}, {lbm['steps']} steps, {run['wall_s']:.1f} s, plane fluxes within {lbm['flux_nonuniformity']:.2e}")
+print(f"   kernel: {lbm['mflups']:.0f} MFLUPS, {lbm['bytes_per_update']:.0f} B per fluid update -> "
+      f"{lbm['attained_gb_per_s']:.1f} GB/s attained ({lbm['bytes_per_cell']:.0f} B per fluid cell held); "
+      "this machine's roofline (docs/research/properties.md §3): ~45 GB/s on one core, 60-70 on two")
 def find(node):
     if isinstance(node, dict):
         for key, value in node.items():
@@ -39,4 +42,6 @@ def find(node):
     return None
 print("   published (whole image):", find(published))
 PY
+printf '\n== Zick & Homsy simple-cubic arrays (periodic sides), convergence in resolution\n'
+/usr/bin/python3 "$here/properties/zick_homsy.py" "$build/apps/demfem" "$out"
 rm -rf "$out"

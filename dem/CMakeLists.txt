@@ -11,5 +11,4 @@ demfem_warnings(demfem_dem)
 # is bound by its floating-point work; FMA makes it about 8 % faster). Results do not depend on the thread
 # count or the pack width (AVX2 and AVX-512 builds give the same bits); a machine without FMA rounds the
 # contracted operations differently, in the last bits.
-set(DEMFEM_DEM_ARCH_FLAGS "-march=native" CACHE STRING "Target flags of the DEM engine (Release)")
-target_compile_options(demfem_dem PRIVATE $<$<CONFIG:Release>:${DEMFEM_DEM_ARCH_FLAGS}> -ffp-contract=fast)
+target_compile_options(demfem_dem PRIVATE $<$<CONFIG:Release>:${DEMFEM_KERNEL_ARCH_FLAGS}> -ffp-contract=fast)

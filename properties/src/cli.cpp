@@ -75,6 +75,10 @@ nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::str
     const PermeabilityResult k = lbm_permeability(image, lbm, [](std::size_t step, double value) {
       if (step % 1000 == 0) std::cout << fmt::format("lbm: step {}, k = {:.6g} voxel^2\n", step, value) << std::flush;
     });
+    const bool percolates = k.percolating_porosity > 0;
+    if (!percolates)
+      std::cout << "lbm: no pore path joins the x = 0 and x = " << image.nx() - 1
+                << " faces: permeability 0, tortuosity undefined\n";
     const double dx = image.voxel_size_m;
     j["permeability_voxel2"] = {{"value", k.permeability}, {"units", "voxel^2"},
                                 {"definition", "nu <u_x> / g, <> over every voxel (solid 0); D3Q19 TRT LBM, body force along x, "
@@ -85,16 +89,26 @@ nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::str
     j["tortuosity"] = {{"value", std::isfinite(k.tortuosity) ? nlohmann::json(k.tortuosity) : nlohmann::json(nullptr)},
                        {"units", "1"},
                        {"definition", "<|u|> / <u_x> over the pore space (Duda, Koza & Matyka 2011), from the LBM field"}};
-    j["lbm"] = {{"tau", lbm.tau},
+    j["lbm"] = {{"percolates", percolates},
+                {"tau", k.tau},
+                {"tau_choice", lbm.tau > 0 ? "given" : "balanced: nu = (2 c_s / sqrt 5) r_h^2 / L_x, tau held to 0.55-1"},
                 {"magic_parameter", 3.0 / 16.0},
                 {"force", lbm.force},
                 {"tolerance", lbm.tolerance},
+                {"flux_tolerance", lbm.flux_tolerance},
                 {"check_every", lbm.check_every},
+                {"precision", lbm.single_precision ? "single" : "double"},
+                {"side_faces", lbm.periodic_sides ? "periodic" : "bounce-back walls"},
                 {"steps", k.steps},
                 {"converged", k.converged},
                 {"relative_change", k.relative_change},
                 {"flux_nonuniformity", k.flux_nonuniformity},
                 {"percolating_porosity", k.percolating_porosity},
+                {"seconds", k.seconds},
+                {"mflups", k.mflups},
+                {"bytes_per_update", k.bytes_per_update},
+                {"attained_gb_per_s", k.mflups * k.bytes_per_update / 1e3},
+                {"bytes_per_cell", k.bytes_per_cell},
                 {"note", "pore voxels not joined to both x faces carry no flow and are left out"}};
   }
   return j;
@@ -107,6 +121,7 @@ void add_commands(CLI::App& app, int& exit_code) {
     meshing::ImageArgs image;
     std::string out, only;
     std::size_t correlation_range = 50;
+    std::string precision = "single";
     LbmOptions lbm;
   };
   auto args = std::make_shared<Args>();
@@ -117,10 +132,21 @@ void add_commands(CLI::App& app, int& exit_code) {
   cmd->add_option("--out", args->out, "the descriptors as JSON")->required();
   cmd->add_option("--only", args->only, "comma-separated subset of: porosity, specific_surface_area, characteristic_lengths, "
                                         "lacunarity, fractal_dimension, succolarity, permeability");
-  cmd->add_option("--lbm-tau", args->lbm.tau, "LBM relaxation time (k does not depend on it)")->capture_default_str();
+  cmd->add_option("--lbm-tau", args->lbm.tau,
+                  "LBM relaxation time (k hardly depends on it; it sets how fast the flow settles); 0: chosen from the "
+                  "pore space")
+      ->capture_default_str();
   cmd->add_option("--lbm-tolerance", args->lbm.tolerance, "LBM stops when k changes by less than this per 100 steps")
       ->capture_default_str();
+  cmd->add_option("--lbm-flux-tolerance", args->lbm.flux_tolerance,
+                  "... and when the flux through every x plane is within this of their mean")
+      ->capture_default_str();
   cmd->add_option("--lbm-max-steps", args->lbm.max_steps, "LBM step limit")->capture_default_str();
+  cmd->add_flag("--lbm-periodic-sides", args->lbm.periodic_sides,
+               "LBM: y and z periodic too (a periodic sample, e.g. a sphere array); default: bounce-back walls there");
+  cmd->add_option("--lbm-precision", args->precision, "LBM populations: single (stored as deviations from rest) or double")
+      ->check(CLI::IsMember({"single", "double"}))
+      ->capture_default_str();
   cmd->add_option("--correlation-range", args->correlation_range, "largest r of S2 (voxels)")->capture_default_str()->check(CLI::Range(1, 100000));
   cmd->callback([args, &exit_code] {
     const double t0 = wall_seconds();
@@ -133,8 +159,11 @@ void add_commands(CLI::App& app, int& exit_code) {
       only.insert(name);
       start = comma + 1;
     }
+    args->lbm.single_precision = args->precision == "single";
     args->lbm.validate();
     const meshing::VoxelImage image = args->image.read();
+    if (porosity(image) == 0.0)
+      throw InputError(fmt::format("{}: image has no pore voxels: there is no pore space to measure", args->image.path));
     nlohmann::json json = run_info();
     json["image"] = {{"path", args->image.path}, {"dims", image.dims}, {"voxel_size_m", image.voxel_size_m},
                      {"pore", "every voxel that is not solid"}};
@@ -144,6 +173,16 @@ void add_commands(CLI::App& app, int& exit_code) {
     std::cout << fmt::format("{}: {} x {} x {}, descriptors in {:.2f} s -> {}\n", args->image.path, image.nx(), image.ny(),
                              image.nz(), wall_seconds() - t0, args->out);
     exit_code = kExitOk;
+    const nlohmann::json& lbm = json["properties"].value("lbm", nlohmann::json::object());
+    if (lbm.contains("converged") && !lbm["converged"].get<bool>()) {
+      // The other descriptors stand; the permeability does not: said on the terminal, in the JSON and by the exit.
+      std::cerr << fmt::format("demfem properties: the LBM did not converge in {} steps (k changed by {:.2e} per {} steps, "
+                               "plane fluxes differ by {:.2e}): permeability_voxel2 is not a steady-state value; "
+                               "raise --lbm-max-steps\n",
+                               lbm["steps"].get<std::size_t>(), lbm["relative_change"].get<double>(),
+                               lbm["check_every"].get<std::size_t>(), lbm["flux_nonuniformity"].get<double>());
+      exit_code = kExitRunFailed;
+    }
   });
 }
 

@@ -1,10 +1,14 @@
 #include "demfem/properties/permeability.hpp"
 
+#include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
+
+#include <fmt/format.h>
 
 #include "demfem/common/error.hpp"
 #include "demfem/properties/descriptors.hpp"
@@ -13,127 +17,294 @@ namespace demfem::properties {
 namespace {
 
 constexpr int kQ = 19;
-// D3Q19: rest, the 6 faces, the 12 edges; kOpposite[i] is the direction -c_i.
-constexpr std::array<std::array<int, 3>, kQ> kVelocity{{{0, 0, 0},  {1, 0, 0},  {-1, 0, 0}, {0, 1, 0},  {0, -1, 0},
-                                                        {0, 0, 1},  {0, 0, -1}, {1, 1, 0},  {-1, -1, 0}, {1, -1, 0},
-                                                        {-1, 1, 0}, {1, 0, 1},  {-1, 0, -1}, {1, 0, -1}, {-1, 0, 1},
-                                                        {0, 1, 1},  {0, -1, -1}, {0, 1, -1}, {0, -1, 1}}};
-constexpr std::array<int, kQ> kOpposite{0, 2, 1, 4, 3, 6, 5, 8, 7, 10, 9, 12, 11, 14, 13, 16, 15, 18, 17};
-constexpr std::array<double, kQ> kWeight{1.0 / 3,  1.0 / 18, 1.0 / 18, 1.0 / 18, 1.0 / 18, 1.0 / 18, 1.0 / 18,
-                                         1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36,
-                                         1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36, 1.0 / 36};
+// D3Q19: rest, then opposite pairs (2p + 1, 2p + 2): the 6 faces, the 12 edges.
+constexpr int kVx[kQ] = {0, 1, -1, 0, 0, 0, 0, 1, -1, 1, -1, 1, -1, 1, -1, 0, 0, 0, 0};
+constexpr int kVy[kQ] = {0, 0, 0, 1, -1, 0, 0, 1, -1, -1, 1, 0, 0, 0, 0, 1, -1, 1, -1};
+constexpr int kVz[kQ] = {0, 0, 0, 0, 0, 1, -1, 0, 0, 0, 0, 1, -1, -1, 1, 1, -1, -1, 1};
+constexpr int opposite(int d) { return d == 0 ? 0 : (d % 2 == 1 ? d + 1 : d - 1); }
+constexpr double weight(int d) { return d == 0 ? 1.0 / 3 : (d <= 6 ? 1.0 / 18 : 1.0 / 36); }
 constexpr double kMagic = 3.0 / 16;  // Lambda = (tau+ - 1/2)(tau- - 1/2): halfway bounce-back walls sit exactly midway
+// Cells are updated in blocks of this many: each cell always falls in the same place of a block's vector loop
+// (body or remainder), so its arithmetic, and the result, does not depend on how many threads share the blocks.
+constexpr std::size_t kBlock = 256;
 
-}  // namespace
+/// The two-relaxation-time collision of one cell (Ginzburg, Verhaeghe & d'Humieres 2008) on populations stored
+/// as deviations from the rest weights (f - w_d; the rest density is subtracted so single precision keeps the
+/// digits of the small velocities, properties.md §6). Guo-type forcing: u carries the half-force shift and the
+/// antisymmetric part the source (1 - omega-/2) 3 w_d c_dx g.
+template <class Real>
+struct Collision {
+  Real omega_plus, omega_minus, force, half_force;
+  Real source[kQ];
 
-void LbmOptions::validate() const {
-  if (!(tau > 0.5) || !std::isfinite(tau)) throw InputError("lbm tau must be a finite number above 0.5");
-  require_positive("lbm force", force);
-  require_positive("lbm tolerance", tolerance);
-  if (check_every < 1 || max_steps < check_every) throw InputError("lbm check_every must be at least 1 and at most max_steps");
-}
+  Collision(double tau, double g) {
+    omega_plus = Real(1.0 / tau);
+    const double om = 1.0 / (0.5 + kMagic / (tau - 0.5));
+    omega_minus = Real(om);
+    force = Real(g), half_force = Real(0.5 * g);
+    for (int d = 0; d < kQ; ++d) source[d] = Real((1.0 - 0.5 * om) * 3.0 * weight(d) * kVx[d] * g);
+  }
 
-PermeabilityResult lbm_permeability(const meshing::VoxelImage& image, const LbmOptions& options,
-                                    const std::function<void(std::size_t, double)>& progress) {
-  options.validate();
-  PermeabilityResult result;
+#pragma omp declare simd
+  inline void operator()(const Real (&in)[kQ], Real (&out)[kQ]) const {
+    Real rho1 = 0, jx = 0, jy = 0, jz = 0;
+#pragma GCC unroll 19
+    for (int d = 0; d < kQ; ++d) {
+      rho1 += in[d];
+      if (kVx[d]) jx += Real(kVx[d]) * in[d];
+      if (kVy[d]) jy += Real(kVy[d]) * in[d];
+      if (kVz[d]) jz += Real(kVz[d]) * in[d];
+    }
+    const Real rho = Real(1) + rho1, inv = Real(1) / rho;
+    const Real ux = (jx + half_force) * inv, uy = jy * inv, uz = jz * inv;
+    const Real u2 = Real(1.5) * (ux * ux + uy * uy + uz * uz);
+    out[0] = in[0] - omega_plus * (in[0] - Real(weight(0)) * (rho1 - rho * u2));
+#pragma GCC unroll 9
+    for (int p = 0; p < 9; ++p) {
+      const int d = 2 * p + 1, e = d + 1;
+      const Real cu = Real(kVx[d]) * ux + Real(kVy[d]) * uy + Real(kVz[d]) * uz;
+      const Real w = Real(weight(d));
+      const Real eq_plus = w * (rho1 + rho * (Real(4.5) * cu * cu - u2)), eq_minus = w * rho * Real(3) * cu;
+      const Real plus = omega_plus * (Real(0.5) * (in[d] + in[e]) - eq_plus);
+      const Real minus = omega_minus * (Real(0.5) * (in[d] - in[e]) - eq_minus);
+      out[d] = in[d] - plus - minus + source[d];
+      out[e] = in[e] - plus + minus - source[d];
+    }
+  }
+};
+
+/// The percolating pore space as a list of cells (image order, x fastest) and, for the in-place AA pattern
+/// (Bailey et al. 2009; the sparse list-aa kernel of Wittmann et al.), where each cell exchanges its population
+/// along d in the odd step: slot d of the neighbour x + c_d when that is fluid, else its own slot opposite(d)
+/// (halfway bounce-back on the solid and the four side faces; x is periodic). Populations are stored by
+/// direction (slot d of cell c at d x cells + c).
+struct PoreLattice {
+  std::size_t cells = 0;
+  std::vector<std::int32_t> slice;  ///< x of each cell
+  std::vector<std::int64_t> voxel;  ///< image index of each cell
+  std::vector<std::uint32_t> slot;  ///< cells x (kQ - 1): the population exchanged along d = 1..18, per cell
+
+  std::uint32_t exchange(int d, std::size_t c) const { return slot[c * (kQ - 1) + std::size_t(d - 1)]; }
+  bool fluid_neighbour(int d, std::size_t c) const { return exchange(d, c) / cells == std::uint32_t(d); }
+};
+
+PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) {
   const std::int64_t nx = image.nx(), ny = image.ny(), nz = image.nz();
   // Only the pore space that joins both x faces carries flow; pockets and dead clusters are left out (they add no
   // flux and slow the convergence).
   const std::vector<std::uint8_t> inlet = wet_from_face(image, 0), outlet = wet_from_face(image, nx - 1);
   std::vector<std::int32_t> cell_of(image.size(), -1);
-  std::vector<std::int64_t> slice_of;  // x of each cell
-  std::int32_t cells = 0;
+  PoreLattice lattice;
   for (std::size_t v = 0; v < image.size(); ++v)
-    if (inlet[v] && outlet[v]) cell_of[v] = cells++, slice_of.push_back(std::int64_t(v) % nx);
-  result.percolating_porosity = double(cells) / double(image.size());
-  if (cells == 0) {
-    result.tortuosity = std::numeric_limits<double>::quiet_NaN();
-    result.converged = true;
-    return result;
+    if (inlet[v] && outlet[v]) {
+      cell_of[v] = std::int32_t(lattice.cells++);
+      lattice.slice.push_back(std::int32_t(std::int64_t(v) % nx));
+      lattice.voxel.push_back(std::int64_t(v));
+    }
+  const std::size_t n = lattice.cells;
+  if (double(n) * kQ >= 4294967296.0)
+    throw InputError(fmt::format("lbm: the pore space has {} cells, more than the solver addresses ({})", n, 4294967296ull / kQ));
+  lattice.slot.resize((kQ - 1) * n);
+  for (std::size_t c = 0; c < n; ++c) {
+    const std::int64_t v = lattice.voxel[c], i = v % nx, j = v / nx % ny, k = v / (nx * ny);
+    for (int d = 1; d < kQ; ++d) {
+      const auto wrap = [](std::int64_t a, std::int64_t size) { return (a % size + size) % size; };
+      std::int64_t a = wrap(i + kVx[d], nx), b = j + kVy[d], e = k + kVz[d];
+      if (periodic_sides) b = wrap(b, ny), e = wrap(e, nz);
+      const std::int32_t neighbour = (b < 0 || e < 0 || b >= ny || e >= nz) ? -1 : cell_of[image.index(a, b, e)];
+      lattice.slot[c * (kQ - 1) + std::size_t(d - 1)] =
+          std::uint32_t(neighbour >= 0 ? std::size_t(d) * n + std::size_t(neighbour) : std::size_t(opposite(d)) * n + c);
+    }
   }
-  // Pull neighbours: source[i][c] is the cell whose population streams into c along c_i, or -1 where that is
-  // solid or beyond a side face (halfway bounce-back); x is periodic.
-  const auto n = std::size_t(cells);
-  std::vector<std::int32_t> source(kQ * n, -1);
-  for (std::int64_t k = 0; k < nz; ++k)
-    for (std::int64_t j = 0; j < ny; ++j)
-      for (std::int64_t i = 0; i < nx; ++i) {
-        const std::int32_t c = cell_of[image.index(i, j, k)];
-        if (c < 0) continue;
-        for (int d = 0; d < kQ; ++d) {
-          const std::int64_t a = ((i - kVelocity[d][0]) % nx + nx) % nx, b = j - kVelocity[d][1], e = k - kVelocity[d][2];
-          if (b < 0 || e < 0 || b >= ny || e >= nz) continue;
-          source[std::size_t(d) * n + std::size_t(c)] = cell_of[image.index(a, b, e)];
-        }
-      }
+  return lattice;
+}
 
-  const double omega_plus = 1.0 / options.tau;
-  const double omega_minus = 1.0 / (0.5 + kMagic / (options.tau - 0.5));
-  const double nu = (options.tau - 0.5) / 3.0, g = options.force;
-  std::vector<double> f(kQ * n), next(kQ * n), ux(n), speed(n);
-  for (int d = 0; d < kQ; ++d)
-    for (std::size_t c = 0; c < n; ++c) f[std::size_t(d) * n + c] = kWeight[d];
+/// The AA pattern in place on one array of kQ x cells populations (structure of arrays). After an odd step the
+/// array holds the incoming populations of every cell in its own slots (the state measured); the even step
+/// collides them in place into the opposite slots, the odd step reads and writes the neighbours' slots.
+template <class Real>
+class AaLattice {
+ public:
+  AaLattice(const PoreLattice& lattice, const Collision<Real>& collision)
+      : lattice_(lattice), collision_(collision), f_(kQ * lattice.cells, Real(0)) {}
 
-  const auto step = [&](bool measure) {
-    const auto count = std::int64_t(n);
+  void two_steps() {
+    local_sweep();
+    exchange_sweep();
+  }
+  /// The incoming population d of cell c (valid after two_steps), as f, not as its deviation.
+  double incoming(int d, std::size_t c) const { return double(f_[std::size_t(d) * lattice_.cells + c]) + weight(d); }
+
+ private:
+  /// Even step: every cell's populations are its own slots, contiguous across cells: one vector loop.
+  void local_sweep() {
+    const std::size_t n = lattice_.cells;
+    const auto blocks = std::int64_t((n + kBlock - 1) / kBlock);
+    Real* f = f_.data();
+    const Collision<Real>& collide = collision_;
 #pragma omp parallel for schedule(static)
-    for (std::int64_t cc = 0; cc < count; ++cc) {
-      const auto c = std::size_t(cc);
-      double in[kQ];
-      for (int d = 0; d < kQ; ++d) {
-        const std::int32_t s = source[std::size_t(d) * n + c];
-        in[d] = s >= 0 ? f[std::size_t(d) * n + std::size_t(s)] : f[std::size_t(kOpposite[d]) * n + c];
-      }
-      double rho = 0, jx = 0, jy = 0, jz = 0;
-      for (int d = 0; d < kQ; ++d) {
-        rho += in[d];
-        jx += kVelocity[d][0] * in[d], jy += kVelocity[d][1] * in[d], jz += kVelocity[d][2] * in[d];
-      }
-      // The velocity with the half-force shift (second-order forcing).
-      const double u[3] = {(jx + 0.5 * g) / rho, jy / rho, jz / rho};
-      const double u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-      if (measure) ux[c] = u[0], speed[c] = std::sqrt(u2);
-      double eq[kQ];
-      for (int d = 0; d < kQ; ++d) {
-        const double cu = kVelocity[d][0] * u[0] + kVelocity[d][1] * u[1] + kVelocity[d][2] * u[2];
-        eq[d] = kWeight[d] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * u2);
-      }
-      for (int d = 0; d < kQ; ++d) {
-        const int o = kOpposite[d];
-        const double plus = 0.5 * (in[d] + in[o]) - 0.5 * (eq[d] + eq[o]);
-        const double minus = 0.5 * (in[d] - in[o]) - 0.5 * (eq[d] - eq[o]);
-        const double source_term = (1.0 - 0.5 * omega_minus) * 3.0 * kWeight[d] * kVelocity[d][0] * g;
-        next[std::size_t(d) * n + c] = in[d] - omega_plus * plus - omega_minus * minus + source_term;
+    for (std::int64_t b = 0; b < blocks; ++b) {
+      const std::size_t begin = std::size_t(b) * kBlock, end = std::min(n, begin + kBlock);
+#pragma omp simd
+      for (std::size_t c = begin; c < end; ++c) {
+        Real in[kQ], out[kQ];
+#pragma GCC unroll 19
+        for (int d = 0; d < kQ; ++d) in[d] = f[std::size_t(d) * n + c];
+        collide(in, out);
+#pragma GCC unroll 19
+        for (int d = 0; d < kQ; ++d) f[std::size_t(opposite(d)) * n + c] = out[d];
       }
     }
-    f.swap(next);
-  };
+  }
 
+  /// Odd step: the populations are the neighbours' slots. Gathered cell by cell into a block buffer (scalar
+  /// loads: vector gathers and scatters are slower here), collided there in one vector loop, scattered back.
+  void exchange_sweep() {
+    const std::size_t n = lattice_.cells;
+    const auto blocks = std::int64_t((n + kBlock - 1) / kBlock);
+    Real* f = f_.data();
+    const std::uint32_t* slots = lattice_.slot.data();
+    const Collision<Real>& collide = collision_;
+#pragma omp parallel for schedule(static)
+    for (std::int64_t b = 0; b < blocks; ++b) {
+      const std::size_t begin = std::size_t(b) * kBlock, end = std::min(n, begin + kBlock), m = end - begin;
+      alignas(64) Real buffer[kQ][kBlock];
+      for (std::size_t i = 0; i < m; ++i) {
+        const std::uint32_t* slot = slots + (begin + i) * (kQ - 1);
+        buffer[0][i] = f[begin + i];
+#pragma GCC unroll 18
+        for (int d = 1; d < kQ; ++d) buffer[opposite(d)][i] = f[slot[d - 1]];
+      }
+#pragma omp simd
+      for (std::size_t i = 0; i < m; ++i) {
+        Real in[kQ], out[kQ];
+#pragma GCC unroll 19
+        for (int d = 0; d < kQ; ++d) in[d] = buffer[d][i];
+        collide(in, out);
+#pragma GCC unroll 19
+        for (int d = 0; d < kQ; ++d) buffer[d][i] = out[d];
+      }
+      for (std::size_t i = 0; i < m; ++i) {
+        const std::uint32_t* slot = slots + (begin + i) * (kQ - 1);
+        f[begin + i] = buffer[0][i];
+#pragma GCC unroll 18
+        for (int d = 1; d < kQ; ++d) f[slot[d - 1]] = buffer[d][i];
+      }
+    }
+  }
+
+  const PoreLattice& lattice_;
+  Collision<Real> collision_;
+  std::vector<Real> f_;
+};
+
+/// k, tortuosity and the flux through every plane between x slices, from the state after an odd step. The plane
+/// flux counts the populations that crossed it in the last streaming (mass conservation makes it the same for
+/// every plane at steady state, which the nodal velocities do not show as sharply). Sums in cell order, so the
+/// result does not depend on the thread count.
+template <class Real>
+void measure(const AaLattice<Real>& state, const PoreLattice& lattice, std::int64_t nx, double image_voxels, double g,
+             double nu, PermeabilityResult& result) {
+  double flux = 0, magnitude = 0;
+  std::vector<double> into_from_below(std::size_t(nx), 0.0), into_from_above(std::size_t(nx), 0.0);
+  for (std::size_t c = 0; c < lattice.cells; ++c) {
+    double rho = 0, jx = 0, jy = 0, jz = 0, from_below = 0, from_above = 0;
+    for (int d = 0; d < kQ; ++d) {
+      const double fd = state.incoming(d, c);
+      rho += fd, jx += kVx[d] * fd, jy += kVy[d] * fd, jz += kVz[d] * fd;
+      // Arrived along d from x - c_d: a fluid cell there (not a bounce-back); deviations, so the rest weights of
+      // the two crossing directions cancel.
+      if (kVx[d] != 0 && lattice.fluid_neighbour(opposite(d), c)) (kVx[d] > 0 ? from_below : from_above) += fd - weight(d);
+    }
+    const double ux = (jx + 0.5 * g) / rho, uy = jy / rho, uz = jz / rho;
+    flux += ux, magnitude += std::sqrt(ux * ux + uy * uy + uz * uz);
+    into_from_below[std::size_t(lattice.slice[c])] += from_below;
+    into_from_above[std::size_t(lattice.slice[c])] += from_above;
+  }
+  result.permeability = nu * flux / image_voxels / g;
+  result.tortuosity = magnitude / flux;
+  // Plane x - 1/2 (periodic): what slice x received from below minus what slice x - 1 received from above.
+  std::vector<double> plane(static_cast<std::size_t>(nx));
+  double mean = 0;
+  for (std::int64_t x = 0; x < nx; ++x) {
+    plane[std::size_t(x)] = into_from_below[std::size_t(x)] - into_from_above[std::size_t((x + nx - 1) % nx)];
+    mean += plane[std::size_t(x)] / double(nx);
+  }
+  result.flux_nonuniformity = 0;
+  for (double q : plane) result.flux_nonuniformity = std::max(result.flux_nonuniformity, std::abs(q - mean) / std::abs(mean));
+}
+
+/// The relaxation time that balances the two slow processes of a body-force run from rest: the viscous
+/// start-up of the flow in a pore, ~ r_h^2 / nu, and the build-up of the pressure that evens the flux along x,
+/// a diffusion with coefficient c_s^2 k / (nu phi) over the length L_x, ~ L_x^2 nu phi / (c_s^2 k). With the
+/// Kozeny-Carman estimate k = phi r_h^2 / 5 (r_h = pore volume / wall area, the walls being the bounce-back
+/// faces the lattice sees) they are equal at nu = (2 c_s / sqrt 5) r_h^2 / L_x. Held to tau 0.55-1: below
+/// 0.55 the slow relaxation of the odd moments (tau- = 1/2 + Lambda / (tau - 1/2)) takes over, above 1 nothing
+/// is gained. Measured (100^3 Berea): 2,900 steps at 0.55 against 21,400 at 1; a 20-voxel duct: 1 (capped).
+double balanced_tau(const PoreLattice& lattice, std::int64_t nx) {
+  std::size_t walls = 0;
+  for (std::size_t c = 0; c < lattice.cells; ++c)
+    for (int d = 1; d <= 6; ++d) walls += lattice.fluid_neighbour(d, c) ? 0 : 1;
+  if (walls == 0) return 1.0;  // no wall at all: a uniform acceleration, any tau
+  const double hydraulic_radius = double(lattice.cells) / double(walls);
+  const double nu = 2.0 / std::sqrt(3.0 * 5.0) * hydraulic_radius * hydraulic_radius / double(nx);
+  return std::clamp(0.5 + 3.0 * nu, 0.55, 1.0);
+}
+
+template <class Real>
+PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& options, const PoreLattice& lattice,
+                       const std::function<void(std::size_t, double)>& progress) {
+  PermeabilityResult result;
+  result.tau = options.tau > 0 ? options.tau : balanced_tau(lattice, image.nx());
+  result.percolating_porosity = double(lattice.cells) / double(image.size());
+  result.bytes_per_cell = double(kQ * sizeof(Real) + (kQ - 1) * sizeof(std::uint32_t) + sizeof(std::int32_t) + sizeof(std::int64_t));
+  // Per fluid update on average: the populations read and written in place each step, the slots in odd steps.
+  result.bytes_per_update = double(2 * kQ * sizeof(Real)) + 0.5 * double((kQ - 1) * sizeof(std::uint32_t));
+  const double nu = (result.tau - 0.5) / 3.0;
+  AaLattice<Real> state(lattice, Collision<Real>(result.tau, options.force));
   double previous = std::numeric_limits<double>::quiet_NaN();
-  for (std::size_t s = 1; s <= options.max_steps; ++s) {
-    const bool check = s % options.check_every == 0;
-    step(check);
+  const auto start = std::chrono::steady_clock::now();
+  for (std::size_t s = 2; s <= options.max_steps; s += 2) {
+    state.two_steps();
     result.steps = s;
-    if (!check) continue;
-    // Sums in cell order (not in the threads' order), so k does not depend on the thread count.
-    double flux = 0, magnitude = 0;
-    std::vector<double> slice_flux(std::size_t(nx), 0.0);
-    for (std::size_t c = 0; c < n; ++c) flux += ux[c], magnitude += speed[c], slice_flux[std::size_t(slice_of[c])] += ux[c];
-    result.permeability = nu * flux / double(image.size()) / g;
-    result.tortuosity = magnitude / flux;
-    const double mean_slice = flux / double(nx);
-    result.flux_nonuniformity = 0;
-    for (double q : slice_flux) result.flux_nonuniformity = std::max(result.flux_nonuniformity, std::abs(q - mean_slice) / mean_slice);
+    if (s % options.check_every != 0) continue;
+    measure(state, lattice, image.nx(), double(image.size()), options.force, nu, result);
     result.relative_change = std::abs(result.permeability - previous) / std::abs(result.permeability);
     previous = result.permeability;
     if (progress) progress(s, result.permeability);
-    if (result.relative_change < options.tolerance) {
+    if (result.relative_change < options.tolerance && result.flux_nonuniformity < options.flux_tolerance) {
       result.converged = true;
       break;
     }
   }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.mflups = double(lattice.cells) * double(result.steps) / std::max(result.seconds, 1e-9) / 1e6;
   return result;
+}
+
+}  // namespace
+
+void LbmOptions::validate() const {
+  if (!(tau == 0 || tau > 0.5) || !std::isfinite(tau))
+    throw InputError("lbm tau must be 0 (chosen from the pore space) or a finite number above 0.5");
+  require_positive("lbm force", force);
+  require_positive("lbm tolerance", tolerance);
+  require_positive("lbm flux tolerance", flux_tolerance);
+  if (check_every < 2 || check_every % 2 != 0 || max_steps < check_every)
+    throw InputError("lbm check_every must be even, at least 2 and at most max_steps");
+}
+
+PermeabilityResult lbm_permeability(const meshing::VoxelImage& image, const LbmOptions& options,
+                                    const std::function<void(std::size_t, double)>& progress) {
+  options.validate();
+  const PoreLattice lattice = pore_lattice(image, options.periodic_sides);
+  if (lattice.cells == 0) {
+    PermeabilityResult result;
+    result.tortuosity = std::numeric_limits<double>::quiet_NaN();
+    result.converged = true;
+    return result;
+  }
+  return options.single_precision ? run<float>(image, options, lattice, progress) : run<double>(image, options, lattice, progress);
 }
 
 }  // namespace demfem::properties

@@ -158,5 +158,38 @@ TEST(Descriptors, ThePropertiesCommandWritesEachDescriptorWithItsDefinition) {
   EXPECT_FALSE(std::filesystem::exists(dir / "bad.json"));
 }
 
+TEST(Descriptors, ThePropertiesCommandSaysWhatItCannotMeasure) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "demfem_test_properties_bad";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const auto write = [&](const std::string& name, const meshing::VoxelImage& image) {
+    std::ofstream((dir / name).string(), std::ios::binary)
+        .write(reinterpret_cast<const char*>(image.data.data()), std::streamsize(image.data.size()));
+    return std::string(DEMFEM_BINARY) + " properties " + (dir / name).string() + " --dims 12 12 12 --out ";
+  };
+  // All solid: nothing to measure, exit 2, no file.
+  const testing::CommandResult solid = testing::run_command(write("solid.raw", image_of(12, 12, 12, 1)) + (dir / "s.json").string());
+  EXPECT_EQ(solid.status, 2) << solid.output;
+  EXPECT_NE(solid.output.find("no pore voxels"), std::string::npos) << solid.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "s.json"));
+  // A solid wall across x: k = 0 and said so; the other descriptors measured.
+  meshing::VoxelImage walled = random_image(12, 0.3, 4);
+  for (std::int64_t k = 0; k < 12; ++k)
+    for (std::int64_t j = 0; j < 12; ++j) walled.data[walled.index(6, j, k)] = 1;
+  const testing::CommandResult closed = testing::run_command(write("closed.raw", walled) + (dir / "c.json").string());
+  ASSERT_EQ(closed.status, 0) << closed.output;
+  EXPECT_NE(closed.output.find("no pore path joins"), std::string::npos) << closed.output;
+  const nlohmann::json c = nlohmann::json::parse(std::ifstream((dir / "c.json").string()))["properties"];
+  EXPECT_EQ(c["permeability_voxel2"]["value"].get<double>(), 0.0);
+  EXPECT_FALSE(c["lbm"]["percolates"].get<bool>());
+  EXPECT_GT(c["specific_surface_area"]["value"].get<double>(), 0.0);
+  // A step limit the flow cannot settle in: the file says so and the exit is 3 with one line.
+  const testing::CommandResult short_run = testing::run_command(write("rock.raw", random_image(12, 0.3, 5)) + (dir / "r.json").string() +
+                                                                " --only permeability --lbm-max-steps 100");
+  EXPECT_EQ(short_run.status, 3) << short_run.output;
+  EXPECT_NE(short_run.output.find("did not converge in 100 steps"), std::string::npos) << short_run.output;
+  EXPECT_FALSE(nlohmann::json::parse(std::ifstream((dir / "r.json").string()))["properties"]["lbm"]["converged"].get<bool>());
+}
+
 }  // namespace
 }  // namespace demfem::properties

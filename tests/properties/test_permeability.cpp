@@ -1,9 +1,12 @@
 // The LBM permeability (properties/permeability.hpp) against the series solution of Poiseuille flow in a square
-// duct (properties.md §2.2: <= 0.5 % at 20 voxels across), its independence of tau (TRT, Lambda = 3/16), and a
-// pore space that does not join the x faces.
+// duct (properties.md §2.2: <= 0.5 % at 20 voxels across) and Zick & Homsy's simple-cubic sphere arrays (§2.3),
+// its independence of tau (TRT, Lambda = 3/16), of the precision of the populations, of the thread count and of
+// the mirror images of the sample, and a pore space that does not join the x faces.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cmath>
+#include <random>
 
 #include "demfem/properties/permeability.hpp"
 
@@ -33,8 +36,100 @@ TEST(LbmPermeability, SquareDuctMatchesTheSeriesSolution) {
   const double expected = duct_permeability(20);
   EXPECT_NEAR(r.permeability, expected, 0.005 * expected) << r.permeability << " vs " << expected;
   EXPECT_NEAR(r.tortuosity, 1.0, 1e-9);  // straight streamlines
-  EXPECT_LT(r.flux_nonuniformity, 1e-9);
+  EXPECT_LT(r.flux_nonuniformity, 1e-6);
   EXPECT_DOUBLE_EQ(r.percolating_porosity, 1.0);
+}
+
+/// A random pore space: solid balls of radius r_min to r_max voxels at random centres, `balls` of them.
+meshing::VoxelImage random_pack(std::int64_t n, unsigned seed, double r_min = 1.5, double r_max = 3.5, int balls = 0) {
+  meshing::VoxelImage image = open_box(n, n, n);
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> at(0.0, double(n)), radius(r_min, r_max);
+  for (int b = 0; b < (balls > 0 ? balls : int(n * n * n / 60)); ++b) {
+    const double cx = at(random), cy = at(random), cz = at(random), r = radius(random);
+    for (std::int64_t k = 0; k < n; ++k)
+      for (std::int64_t j = 0; j < n; ++j)
+        for (std::int64_t i = 0; i < n; ++i)
+          if ((i + 0.5 - cx) * (i + 0.5 - cx) + (j + 0.5 - cy) * (j + 0.5 - cy) + (k + 0.5 - cz) * (k + 0.5 - cz) < r * r)
+            image.data[image.index(i, j, k)] = 1;
+  }
+  return image;
+}
+
+/// Zick & Homsy (1982) Table 2 for simple-cubic arrays (properties.md §2.3): solid fraction and the drag K,
+/// k = 2 a^2 / (9 c K).
+struct ZickHomsy {
+  double solid_fraction, drag;
+};
+
+TEST(LbmPermeability, SimpleCubicSphereArraysMatchZickAndHomsy) {
+  LbmOptions options;
+  options.periodic_sides = true;
+  // At a sphere radius of 9.9 voxels (c = 0.125) the staircase sphere is within 1 %; at 13.9 (c = 0.343) the
+  // narrow gaps between neighbours are 4 voxels and K is 4 % high (properties.md §2.3 measured the same, +4.2 %;
+  // +1.4 % at radius 20.8): bench/properties.sh prints the convergence in resolution.
+  for (const auto& [reference, tolerance] : {std::pair{ZickHomsy{0.125, 4.292}, 0.01}, std::pair{ZickHomsy{0.343, 15.4}, 0.05}}) {
+    const std::int64_t n = 32;  // the sphere radius is 9.9 and 13.9 voxels
+    const double a = std::cbrt(reference.solid_fraction * 3.0 / (4.0 * kPi)) * double(n);
+    meshing::VoxelImage image = open_box(n, n, n);
+    for (std::int64_t k = 0; k < n; ++k)
+      for (std::int64_t j = 0; j < n; ++j)
+        for (std::int64_t i = 0; i < n; ++i) {
+          const double x = i + 0.5 - n / 2.0, y = j + 0.5 - n / 2.0, z = k + 0.5 - n / 2.0;
+          image.data[image.index(i, j, k)] = x * x + y * y + z * z < a * a ? 1 : 0;
+        }
+    const PermeabilityResult r = lbm_permeability(image, options);
+    ASSERT_TRUE(r.converged);
+    const double expected = 2.0 * a * a / (9.0 * reference.solid_fraction * reference.drag);
+    EXPECT_NEAR(r.permeability, expected, tolerance * expected) << "c = " << reference.solid_fraction;
+    EXPECT_LT(r.flux_nonuniformity, 1e-3);
+  }
+}
+
+TEST(LbmPermeability, SinglePrecisionPopulationsAgreeWithDouble) {
+  const meshing::VoxelImage image = random_pack(20, 7);
+  LbmOptions single, twice;
+  twice.single_precision = false;
+  const PermeabilityResult a = lbm_permeability(image, single), b = lbm_permeability(image, twice);
+  ASSERT_TRUE(a.converged && b.converged);
+  ASSERT_GT(b.permeability, 0.0);
+  EXPECT_NEAR(a.permeability, b.permeability, 1e-4 * b.permeability);
+  EXPECT_NEAR(a.tortuosity, b.tortuosity, 1e-4 * b.tortuosity);
+}
+
+TEST(LbmPermeability, DoesNotDependOnTheThreadCount) {
+  const meshing::VoxelImage image = random_pack(20, 11);
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const PermeabilityResult one = lbm_permeability(image);
+  omp_set_num_threads(3);
+  const PermeabilityResult three = lbm_permeability(image);
+  omp_set_num_threads(threads);
+  EXPECT_EQ(one.steps, three.steps);
+  EXPECT_EQ(one.permeability, three.permeability);
+  EXPECT_EQ(one.tortuosity, three.tortuosity);
+}
+
+TEST(LbmPermeability, MirrorImagesOfTheSampleHaveTheSamePermeability) {
+  // D3Q19 and the bounce-back are symmetric under x -> -x and y <-> z: the flow in a mirrored sample is the
+  // mirrored flow (an asymmetric velocity table, weight or wall rule breaks this). Stokes flow is reversible;
+  // the inertia the LBM carries (Re ~ 1e-4 at the default force) is not, and shows as 8e-6 between x and -x:
+  // a force of 1e-9 makes it negligible.
+  const std::int64_t n = 16;
+  const meshing::VoxelImage image = random_pack(n, 3);
+  meshing::VoxelImage mirrored = image, swapped = image;
+  LbmOptions exact;  // double precision run to 1e-8: the three runs differ by round-off only
+  exact.single_precision = false, exact.tolerance = 1e-8, exact.force = 1e-9, exact.tau = 1.0;
+  for (std::int64_t k = 0; k < n; ++k)
+    for (std::int64_t j = 0; j < n; ++j)
+      for (std::int64_t i = 0; i < n; ++i) {
+        mirrored.data[mirrored.index(n - 1 - i, j, k)] = image.data[image.index(i, j, k)];
+        swapped.data[swapped.index(i, k, j)] = image.data[image.index(i, j, k)];
+      }
+  const double k = lbm_permeability(image, exact).permeability;
+  ASSERT_GT(k, 0.0);
+  EXPECT_NEAR(lbm_permeability(mirrored, exact).permeability, k, 1e-6 * k);
+  EXPECT_NEAR(lbm_permeability(swapped, exact).permeability, k, 1e-6 * k);
 }
 
 TEST(LbmPermeability, DoesNotDependOnTheRelaxationTime) {
@@ -43,6 +138,13 @@ TEST(LbmPermeability, DoesNotDependOnTheRelaxationTime) {
   const double k_slow = lbm_permeability(open_box(2, 12, 12), slow).permeability;
   const double k_fast = lbm_permeability(open_box(2, 12, 12), fast).permeability;
   EXPECT_NEAR(k_slow, k_fast, 0.005 * k_fast);
+  // ... and in a random pore space (walls at every angle) resolved as a rock image is (balls of 3-6 voxels),
+  // within 0.5 % (issue 16). Throats of one or two voxels make k rise with nu: +2.4 % from tau 0.6 to 1.2 on
+  // balls of 1.5-3.5 voxels (the README's LBM notes).
+  const meshing::VoxelImage pack = random_pack(32, 5, 3.0, 6.0, 90);
+  slow.tau = 0.6, fast.tau = 1.2;
+  const double pack_slow = lbm_permeability(pack, slow).permeability, pack_fast = lbm_permeability(pack, fast).permeability;
+  EXPECT_NEAR(pack_slow, pack_fast, 0.005 * pack_fast);
 }
 
 TEST(LbmPermeability, APoreSpaceThatDoesNotJoinTheFacesHasNone) {

@@ -11,22 +11,30 @@
 namespace demfem::properties {
 
 struct LbmOptions {
-  double tau = 1.0;                 ///< symmetric relaxation time: nu = (tau - 1/2) / 3
+  double tau = 0;                   ///< symmetric relaxation time, nu = (tau - 1/2) / 3; 0: chosen from the pore space
   double force = 1e-6;              ///< body force density along x (Ma << 0.1 in pores of tens of voxels)
   double tolerance = 1e-6;          ///< converged when k changes by less than this (relative) over check_every steps
-  std::size_t check_every = 100;
+  double flux_tolerance = 1e-3;     ///< ... and the flux through every x plane is within this of their mean
+  std::size_t check_every = 100;    ///< even (the AA pattern measures after an odd step)
+  bool periodic_sides = false;      ///< y and z periodic too (sphere arrays); default: bounce-back side faces as the paper
+  bool single_precision = true;     ///< populations in float (as deviations from rest: digits kept); false: double
   std::size_t max_steps = 200000;
   void validate() const;            ///< InputError naming the option
 };
 
 struct PermeabilityResult {
+  double tau = 0;                    ///< the relaxation time used
   double permeability = 0;           ///< voxel^2: nu <u_x>_V / g, <>_V over every voxel of the image (solid: 0)
   double tortuosity = 0;             ///< <|u|> / <u_x> over the pore space (Duda, Koza & Matyka 2011)
   double percolating_porosity = 0;   ///< pore voxels joined to both x faces / all voxels (the LBM runs on these)
-  double flux_nonuniformity = 0;     ///< max |Q(x) - mean Q| / mean Q over the x slices
+  double flux_nonuniformity = 0;     ///< max |Q - mean Q| / mean Q over the planes between x slices (link fluxes)
   std::size_t steps = 0;
-  bool converged = false;            ///< the k criterion (tolerance per check_every steps); see flux_nonuniformity
+  bool converged = false;            ///< both criteria met: k steady (tolerance) and the flux uniform (flux_tolerance)
   double relative_change = 0;        ///< of k over the last check_every steps
+  double seconds = 0;                ///< of the time stepping
+  double mflups = 0;                 ///< million fluid-cell updates per second
+  double bytes_per_update = 0;       ///< memory traffic per fluid-cell update of the kernel (populations and links)
+  double bytes_per_cell = 0;         ///< memory held per fluid cell
 };
 
 /// Runs the LBM to steady state; `progress` (when given) is called at every check with the step and k. A pore
