@@ -4,6 +4,7 @@ add_library(demfem_common
   src/error.cpp
   src/run_info.cpp
   src/vtk_writer.cpp
+  src/vtk_reader.cpp
   src/sphere_csv.cpp
   src/bond_network.cpp
   src/case_table.cpp

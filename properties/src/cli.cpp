@@ -1,6 +1,8 @@
 #include "demfem/properties/cli.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <set>
@@ -16,6 +18,7 @@
 #include "demfem/meshing/image_cli.hpp"
 #include "demfem/properties/descriptors.hpp"
 #include "demfem/properties/permeability.hpp"
+#include "demfem/properties/voxelize.hpp"
 
 namespace demfem::properties {
 namespace {
@@ -114,9 +117,77 @@ nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::str
   return j;
 }
 
+/// `demfem voxelize`: the DEM frames at the strains asked for, as images; every strain is checked against the
+/// frames before anything is written.
+void add_voxelize_command(CLI::App& app, int& exit_code) {
+  struct Args {
+    std::string dem_dir, out;
+    std::vector<double> strains;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand("voxelize", "deformed DEM states as binary images (a voxel is solid when its centre "
+                                                 "lies in a sphere), for demfem properties (issue 16)");
+  cmd->add_option("dem_dir", args->dem_dir, "output folder of demfem dem (dem.pvd and frames/)")->required();
+  cmd->add_option("--strains", args->strains, "strains to voxelise, comma-separated; each must have a frame "
+                                              "(demfem dem --record-strains); 0 is always written")
+      ->delimiter(',')
+      ->required();
+  cmd->add_option("--out", args->out, "folder for strain_S.mhd/.raw and voxelize.json")->required();
+  cmd->callback([args, &exit_code] {
+    const double t0 = wall_seconds();
+    const std::vector<std::pair<double, std::string>> frames = dem_frames(args->dem_dir);
+    const auto frame_at = [&](double strain) -> const std::string& {
+      for (const auto& [label, file] : frames)
+        if (std::abs(label - strain) <= 1e-9 * std::max(1.0, std::abs(strain))) return file;
+      std::vector<std::string> have;
+      for (const auto& f : frames) have.push_back(fmt::format("{:g}", f.first));
+      throw InputError(fmt::format("{}: no frame at strain {:g} (frames at {}); record it with demfem dem --record-strains",
+                                   args->dem_dir, strain, fmt::join(have, ", ")));
+    };
+    std::vector<double> strains = args->strains;
+    strains.push_back(0.0);
+    for (double s : strains)
+      if (!std::isfinite(s) || s < 0 || s >= 1) throw InputError(fmt::format("--strains: {} is not a strain in [0, 1)", s));
+    std::sort(strains.begin(), strains.end());
+    strains.erase(std::unique(strains.begin(), strains.end()), strains.end());
+    // Every frame is read before the first image is written: a damaged one leaves nothing behind.
+    std::vector<SphereFrame> states;
+    for (double s : strains) states.push_back(read_sphere_frame(frame_at(s)));
+    const SampleGrid grid = sample_grid(states.front());
+    std::filesystem::create_directories(args->out);
+    nlohmann::json json = run_info();
+    json["source"] = args->dem_dir;
+    json["grid"] = {{"lower", grid.lower}, {"dims", grid.dims}, {"voxel", "1 model unit (the input image's voxel)"}};
+    json["region"] = "the strain-0 frame's sphere extent rounded out to whole voxels (for a model made from an image: its box)";
+    json["compressed_height"] = "at strain e the image keeps the voxel layers whose centres lie below the top plate, "
+                                "lower z + (1 - e) height: ceil((1 - e) nz - 1/2) layers";
+    json["solid"] = "voxel centre inside a sphere of the frame (radii as at rest)";
+    json["normalised_by"] = "the strain-0 image of the sphere model (the model's own volume loss is not a strain effect)";
+    json["images"] = nlohmann::json::array();
+    double rest_porosity = 0;
+    for (std::size_t n = 0; n < strains.size(); ++n) {
+      const double s = strains[n];
+      const meshing::VoxelImage image = voxelize(states[n], grid, s);
+      const std::string name = fmt::format("strain_{:.4f}.mhd", s);
+      meshing::write_mhd((std::filesystem::path(args->out) / name).string(), image);
+      const double phi = porosity(image);
+      if (s == 0.0) rest_porosity = phi;
+      json["images"].push_back({{"strain", s}, {"file", name}, {"dims", image.dims}, {"porosity", phi},
+                                {"porosity_normalised", rest_porosity > 0 ? nlohmann::json(phi / rest_porosity) : nlohmann::json(nullptr)}});
+      std::cout << fmt::format("voxelize: strain {:.4f}: {} x {} x {}, porosity {:.4f} -> {}\n", s, image.nx(), image.ny(),
+                               image.nz(), phi, name)
+                << std::flush;
+    }
+    json["wall_s"] = wall_seconds() - t0;
+    write_json((std::filesystem::path(args->out) / "voxelize.json").string(), json);
+    exit_code = kExitOk;
+  });
+}
+
 }  // namespace
 
 void add_commands(CLI::App& app, int& exit_code) {
+  add_voxelize_command(app, exit_code);
   struct Args {
     meshing::ImageArgs image;
     std::string out, only;

@@ -1,0 +1,34 @@
+#pragma once
+// Deformed DEM states back to binary images (issue 16; paper §5): a voxel is solid when its centre lies in a
+// sphere of the frame. The grid is the sample's: the strain-0 frame's sphere extent rounded out to whole voxels
+// (the input image's box for a model made from an image), voxel size 1 in the model's units; under strain the
+// image keeps the voxels whose centres lie below the top plate, which has moved down by strain x height.
+#include <string>
+#include <vector>
+
+#include "demfem/meshing/image.hpp"
+
+namespace demfem::properties {
+
+struct SphereFrame {
+  std::vector<double> centres;  ///< x0 y0 z0 x1 ...
+  std::vector<double> radii;
+};
+
+/// Lower corner and size (voxels) of the grid of a sample, from its strain-0 frame.
+struct SampleGrid {
+  std::array<std::int64_t, 3> lower{}, dims{};
+};
+
+SampleGrid sample_grid(const SphereFrame& rest);
+/// The voxels of `grid` (height cut to the compressed sample at `strain`) whose centres lie in a sphere.
+meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain);
+/// The number of voxel layers below the top plate at `strain`: centres under lower + (1 - strain) height.
+std::int64_t compressed_layers(const SampleGrid& grid, double strain);
+
+/// A DEM output folder's frames (dem.pvd) by strain; InputError when it has none.
+std::vector<std::pair<double, std::string>> dem_frames(const std::string& dem_dir);
+/// The spheres of one frame (.vtp positions and the `radius` array).
+SphereFrame read_sphere_frame(const std::string& path);
+
+}  // namespace demfem::properties

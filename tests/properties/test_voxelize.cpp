@@ -1,0 +1,128 @@
+// demfem voxelize (properties/voxelize.hpp): DEM frames back to images. The frames are written with the writer
+// the DEM uses (vtk_writer.hpp); a model that reproduces its image exactly (eps = 0) must come back as that
+// image, and a rigid shift by whole voxels as the shifted image cut to the compressed height.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <random>
+
+#include <nlohmann/json.hpp>
+
+#include "../support/run_command.hpp"
+#include "demfem/common/vtk_reader.hpp"
+#include "demfem/common/vtk_writer.hpp"
+#include "demfem/meshing/sphere_model.hpp"
+#include "demfem/properties/voxelize.hpp"
+
+namespace demfem::properties {
+namespace {
+
+/// Solid blobs in a 16^3 box, every face touched.
+meshing::VoxelImage blobs(unsigned seed) {
+  meshing::VoxelImage image = meshing::make_image({16, 16, 16});
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> at(0.0, 16.0), radius(2.0, 4.0);
+  for (int b = 0; b < 40; ++b) {
+    const double cx = at(random), cy = at(random), cz = at(random), r = radius(random);
+    for (std::int64_t k = 0; k < 16; ++k)
+      for (std::int64_t j = 0; j < 16; ++j)
+        for (std::int64_t i = 0; i < 16; ++i)
+          if ((i + 0.5 - cx) * (i + 0.5 - cx) + (j + 0.5 - cy) * (j + 0.5 - cy) + (k + 0.5 - cz) * (k + 0.5 - cz) < r * r)
+            image.data[image.index(i, j, k)] = 1;
+  }
+  for (std::int64_t k = 0; k < 16; ++k)  // a column through the corner so the extent is the whole box
+    for (std::int64_t a = 0; a < 16; ++a) image.data[image.index(a, 0, k)] = image.data[image.index(0, a, k)] = 1;
+  return image;
+}
+
+/// A frame as the DEM writes it: points and the radius array.
+void write_frame(const std::string& path, const std::vector<Sphere>& spheres, double dz) {
+  vtk::PolyData data;
+  vtk::Array radius{"radius", 1, {}};
+  for (const Sphere& s : spheres) {
+    data.points.insert(data.points.end(), {s.x, s.y, s.z + dz});
+    radius.values.push_back(s.r);
+  }
+  data.point_data = {radius};
+  vtk::write_vtp(path, data);
+}
+
+std::vector<std::uint8_t> read_bytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+TEST(Voxelize, TheRestFrameIsTheImageAndAShiftedFrameTheShiftedImage) {
+  const meshing::VoxelImage image = blobs(2);
+  meshing::SphereModelParams params;
+  params.eps = 0;  // no reduction: the spheres cover the solid voxel centres and no others
+  const meshing::SphereModel model = meshing::build_sphere_model(image, params);
+  const std::vector<Sphere> spheres = meshing::to_spheres(image, model.kept);
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "demfem_test_voxelize";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir / "dem" / "frames");
+  write_frame((dir / "dem/frames/dem_0000.vtp").string(), spheres, 0.0);
+  write_frame((dir / "dem/frames/dem_0001.vtp").string(), spheres, -2.0);  // every sphere 2 voxels down
+  vtk::write_pvd((dir / "dem/dem.pvd").string(), {{0.0, "frames/dem_0000.vtp"}, {0.125, "frames/dem_0001.vtp"}});
+
+  const testing::CommandResult run = testing::run_command(std::string(DEMFEM_BINARY) + " voxelize " + (dir / "dem").string() +
+                                                          " --strains 0.125 --out " + (dir / "vox").string());
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_EQ(read_bytes(dir / "vox/strain_0.0000.raw"), image.data);
+  // At strain 0.125 the plate is at 14 voxels: 14 layers, each the rest image's layer two above.
+  const std::vector<std::uint8_t> shifted = read_bytes(dir / "vox/strain_0.1250.raw");
+  ASSERT_EQ(shifted.size(), 16u * 16u * 14u);
+  for (std::int64_t k = 0; k < 14; ++k)
+    for (std::int64_t j = 0; j < 16; ++j)
+      for (std::int64_t i = 0; i < 16; ++i)
+        ASSERT_EQ(shifted[std::size_t(i + 16 * (j + 16 * k))], image.data[image.index(i, j, k + 2)]) << i << " " << j << " " << k;
+  const nlohmann::json summary = nlohmann::json::parse(std::ifstream((dir / "vox/voxelize.json").string()));
+  EXPECT_EQ(summary["images"].size(), 2u);
+  EXPECT_EQ(summary["images"][1]["dims"], nlohmann::json::array({16, 16, 14}));
+  EXPECT_TRUE(summary.contains("compressed_height"));
+
+  // A strain without a frame, a folder without frames, a truncated frame: one line, exit 2, nothing written.
+  const std::string voxelize = std::string(DEMFEM_BINARY) + " voxelize ";
+  const testing::CommandResult missing = testing::run_command(voxelize + (dir / "dem").string() + " --strains 0.01 --out " + (dir / "a").string());
+  EXPECT_EQ(missing.status, 2) << missing.output;
+  EXPECT_NE(missing.output.find("no frame at strain 0.01 (frames at 0, 0.125)"), std::string::npos) << missing.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "a"));
+  const testing::CommandResult none = testing::run_command(voxelize + dir.string() + " --strains 0.01 --out " + (dir / "b").string());
+  EXPECT_EQ(none.status, 2) << none.output;
+  EXPECT_NE(none.output.find("no DEM frames"), std::string::npos) << none.output;
+  std::filesystem::resize_file(dir / "dem/frames/dem_0001.vtp", 500);
+  const testing::CommandResult cut = testing::run_command(voxelize + (dir / "dem").string() + " --strains 0.125 --out " + (dir / "c").string());
+  EXPECT_EQ(cut.status, 2) << cut.output;
+  EXPECT_NE(cut.output.find("truncated"), std::string::npos) << cut.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "c"));
+}
+
+TEST(Voxelize, TheCompressedHeightKeepsTheLayersWhoseCentresLieBelowThePlate) {
+  SampleGrid grid;
+  grid.dims = {10, 10, 100};
+  EXPECT_EQ(compressed_layers(grid, 0.0), 100);
+  EXPECT_EQ(compressed_layers(grid, 0.003), 100);  // plate at 99.7: the top centre (99.5) is below it
+  EXPECT_EQ(compressed_layers(grid, 0.005), 99);   // plate at 99.5: on the top centre, which is left out
+  EXPECT_EQ(compressed_layers(grid, 0.03), 97);
+}
+
+TEST(VtkReader, ReadsBackWhatTheWriterWrote) {
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / "demfem_test_vtk_reader.vtp";
+  vtk::PolyData data;
+  data.points = {0, 1, 2, 3.5, -4, 5e-300};
+  data.point_data = {{"radius", 1, {0.5, 2.25}}, {"displacement", 3, {1, 2, 3, 4, 5, 6}}};
+  data.lines = {{0, 1}};
+  data.line_data = {{"bond_state", 1, {1}}};
+  vtk::write_vtp(path.string(), data);
+  const vtk::PolyData back = vtk::read_vtp_points(path.string());
+  EXPECT_EQ(back.points, data.points);
+  ASSERT_EQ(back.point_data.size(), 2u);
+  EXPECT_EQ(back.point_data[1].name, "displacement");
+  EXPECT_EQ(back.point_data[1].components, 3);
+  EXPECT_EQ(back.point_data[1].values, data.point_data[1].values);
+}
+
+}  // namespace
+}  // namespace demfem::properties
