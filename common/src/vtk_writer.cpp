@@ -115,6 +115,16 @@ void write_vtu(const std::string& path, const UnstructuredGrid& grid) {
   write_file(path, "UnstructuredGrid", body.str(), w.blob());
 }
 
+void write_vti(const std::string& path, const std::array<std::int64_t, 3>& dims, const std::vector<Array>& cell_data) {
+  AppendedWriter w;
+  const std::string extent = fmt::format("0 {} 0 {} 0 {}", dims[0], dims[1], dims[2]);
+  std::ostringstream body;
+  body << fmt::format(R"(<ImageData WholeExtent="{}" Origin="0 0 0" Spacing="1 1 1">)", extent) << "\n"
+       << fmt::format(R"(<Piece Extent="{}">)", extent) << "\n<CellData>\n"
+       << arrays_xml(w, cell_data, std::size_t(dims[0] * dims[1] * dims[2]), "cell") << "</CellData>\n</Piece>\n</ImageData>\n";
+  write_file(path, "ImageData", body.str(), w.blob());
+}
+
 void write_pvd(const std::string& path, const std::vector<std::pair<double, std::string>>& frames) {
   std::ofstream out(path);
   if (!out) throw InputError(fmt::format("cannot write {}", path));

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <set>
@@ -13,7 +14,9 @@
 #include <fmt/format.h>
 
 #include "demfem/common/cli_exit.hpp"
+#include "demfem/common/data_files.hpp"
 #include "demfem/common/error.hpp"
+#include "demfem/common/vtk_writer.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/meshing/image_cli.hpp"
 #include "demfem/properties/descriptors.hpp"
@@ -27,9 +30,33 @@ const std::vector<std::string> kProperties = {"porosity",   "specific_surface_ar
                                               "lacunarity", "fractal_dimension",     "succolarity",
                                               "permeability"};
 
+/// The LBM field for ParaView (PREFIX.vti: velocity, speed, flowing) and its middle z section as long-form CSV
+/// with the PNG drawn from it.
+void write_velocity_field(const std::string& prefix, const meshing::VoxelImage& image, const std::vector<double>& velocity) {
+  const std::size_t n = image.size();
+  vtk::Array u{"velocity", 3, velocity}, speed{"speed", 1, std::vector<double>(n)}, flowing{"flowing", 1, std::vector<double>(n)};
+  for (std::size_t v = 0; v < n; ++v) {
+    speed.values[v] = std::hypot(velocity[3 * v], velocity[3 * v + 1], velocity[3 * v + 2]);
+    flowing.values[v] = speed.values[v] > 0 ? 1 : 0;
+  }
+  vtk::write_vti(prefix + ".vti", image.dims, {u, speed, flowing});
+  std::ofstream csv(prefix + "_section.csv");
+  csv << "x,y,z,flowing,u_x,u_y,u_z,speed\n";
+  const std::int64_t z = image.nz() / 2;
+  for (std::int64_t y = 0; y < image.ny(); ++y)
+    for (std::int64_t x = 0; x < image.nx(); ++x) {
+      const std::size_t v = image.index(x, y, z);
+      csv << fmt::format("{},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g}\n", x, y, z, flowing.values[v], velocity[3 * v],
+                         velocity[3 * v + 1], velocity[3 * v + 2], speed.values[v]);
+    }
+  if (!csv) throw InputError(fmt::format("cannot write {}_section.csv", prefix));
+  csv.close();
+  draw_plot("plot_velocity_section.py", {prefix});
+}
+
 /// The descriptors asked for (every one for an empty list), each with its definition and units, as JSON.
 nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::string>& only, std::size_t correlation_range,
-                       const LbmOptions& lbm) {
+                       const LbmOptions& lbm, const std::string& field_prefix) {
   const auto wanted = [&](const std::string& name) { return only.empty() || only.count(name) > 0; };
   nlohmann::json j;
   if (wanted("porosity"))
@@ -79,6 +106,7 @@ nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::str
       if (step % 1000 == 0) std::cout << fmt::format("lbm: step {}, k = {:.6g} voxel^2\n", step, value) << std::flush;
     });
     const bool percolates = k.percolating_porosity > 0;
+    if (!field_prefix.empty() && percolates) write_velocity_field(field_prefix, image, k.velocity);
     if (!percolates)
       std::cout << "lbm: no pore path joins the x = 0 and x = " << image.nx() - 1
                 << " faces: permeability 0, tortuosity undefined\n";
@@ -113,6 +141,9 @@ nlohmann::json measure(const meshing::VoxelImage& image, const std::set<std::str
                 {"attained_gb_per_s", k.mflups * k.bytes_per_update / 1e3},
                 {"bytes_per_cell", k.bytes_per_cell},
                 {"note", "pore voxels not joined to both x faces carry no flow and are left out"}};
+    if (!field_prefix.empty() && percolates)
+      j["lbm"]["field"] = {{"vti", field_prefix + ".vti"}, {"section_csv", field_prefix + "_section.csv"},
+                           {"section_png", field_prefix + "_section.png"}, {"section_z", image.nz() / 2}};
   }
   return j;
 }
@@ -192,7 +223,7 @@ void add_commands(CLI::App& app, int& exit_code) {
     meshing::ImageArgs image;
     std::string out, only;
     std::size_t correlation_range = 50;
-    std::string precision = "single";
+    std::string precision = "single", field;
     LbmOptions lbm;
   };
   auto args = std::make_shared<Args>();
@@ -213,6 +244,8 @@ void add_commands(CLI::App& app, int& exit_code) {
                   "... and when the flux through every x plane is within this of their mean")
       ->capture_default_str();
   cmd->add_option("--lbm-max-steps", args->lbm.max_steps, "LBM step limit")->capture_default_str();
+  cmd->add_option("--lbm-field", args->field,
+                  "write the steady velocity field: PREFIX.vti (ParaView), PREFIX_section.csv and .png (section z = nz/2)");
   cmd->add_flag("--lbm-periodic-sides", args->lbm.periodic_sides,
                "LBM: y and z periodic too (a periodic sample, e.g. a sphere array); default: bounce-back walls there");
   cmd->add_option("--lbm-precision", args->precision, "LBM populations: single (stored as deviations from rest) or double")
@@ -238,7 +271,8 @@ void add_commands(CLI::App& app, int& exit_code) {
     nlohmann::json json = run_info();
     json["image"] = {{"path", args->image.path}, {"dims", image.dims}, {"voxel_size_m", image.voxel_size_m},
                      {"pore", "every voxel that is not solid"}};
-    json["properties"] = measure(image, only, args->correlation_range, args->lbm);
+    args->lbm.keep_velocity = !args->field.empty();
+    json["properties"] = measure(image, only, args->correlation_range, args->lbm, args->field);
     json["wall_s"] = wall_seconds() - t0;
     write_json(args->out, json);
     std::cout << fmt::format("{}: {} x {} x {}, descriptors in {:.2f} s -> {}\n", args->image.path, image.nx(), image.ny(),

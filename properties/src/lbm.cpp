@@ -202,21 +202,30 @@ class AaLattice {
 /// flux counts the populations that crossed it in the last streaming (mass conservation makes it the same for
 /// every plane at steady state, which the nodal velocities do not show as sharply). Sums in cell order, so the
 /// result does not depend on the thread count.
+/// The velocity (with the half-force shift) of cell c from its incoming populations.
+template <class Real>
+std::array<double, 3> cell_velocity(const AaLattice<Real>& state, std::size_t c, double g) {
+  double rho = 0, jx = 0, jy = 0, jz = 0;
+  for (int d = 0; d < kQ; ++d) {
+    const double fd = state.incoming(d, c);
+    rho += fd, jx += kVx[d] * fd, jy += kVy[d] * fd, jz += kVz[d] * fd;
+  }
+  return {(jx + 0.5 * g) / rho, jy / rho, jz / rho};
+}
+
 template <class Real>
 void measure(const AaLattice<Real>& state, const PoreLattice& lattice, std::int64_t nx, double image_voxels, double g,
              double nu, PermeabilityResult& result) {
   double flux = 0, magnitude = 0;
   std::vector<double> into_from_below(std::size_t(nx), 0.0), into_from_above(std::size_t(nx), 0.0);
   for (std::size_t c = 0; c < lattice.cells; ++c) {
-    double rho = 0, jx = 0, jy = 0, jz = 0, from_below = 0, from_above = 0;
-    for (int d = 0; d < kQ; ++d) {
-      const double fd = state.incoming(d, c);
-      rho += fd, jx += kVx[d] * fd, jy += kVy[d] * fd, jz += kVz[d] * fd;
+    double from_below = 0, from_above = 0;
+    for (int d = 0; d < kQ; ++d)
       // Arrived along d from x - c_d: a fluid cell there (not a bounce-back); deviations, so the rest weights of
       // the two crossing directions cancel.
-      if (kVx[d] != 0 && lattice.fluid_neighbour(opposite(d), c)) (kVx[d] > 0 ? from_below : from_above) += fd - weight(d);
-    }
-    const double ux = (jx + 0.5 * g) / rho, uy = jy / rho, uz = jz / rho;
+      if (kVx[d] != 0 && lattice.fluid_neighbour(opposite(d), c))
+        (kVx[d] > 0 ? from_below : from_above) += state.incoming(d, c) - weight(d);
+    const auto [ux, uy, uz] = cell_velocity(state, c, g);
     flux += ux, magnitude += std::sqrt(ux * ux + uy * uy + uz * uz);
     into_from_below[std::size_t(lattice.slice[c])] += from_below;
     into_from_above[std::size_t(lattice.slice[c])] += from_above;
@@ -278,6 +287,13 @@ PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& optio
     }
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (options.keep_velocity) {
+    result.velocity.assign(3 * image.size(), 0.0);
+    for (std::size_t c = 0; c < lattice.cells; ++c) {
+      const std::array<double, 3> u = cell_velocity(state, c, options.force);
+      for (int a = 0; a < 3; ++a) result.velocity[3 * std::size_t(lattice.voxel[c]) + std::size_t(a)] = u[a];
+    }
+  }
   result.mflups = double(lattice.cells) * double(result.steps) / std::max(result.seconds, 1e-9) / 1e6;
   return result;
 }

@@ -142,6 +142,24 @@ TEST(Descriptors, ThePropertiesCommandWritesEachDescriptorWithItsDefinition) {
   const std::string base = std::string(DEMFEM_BINARY) + " properties " + (dir / "rock.raw").string() + " --dims 12 12 12 --out ";
   const testing::CommandResult ok = testing::run_command(base + (dir / "props.json").string());
   ASSERT_EQ(ok.status, 0) << ok.output;
+  // The velocity field of an open pore space: the .vti, the section as long-form CSV (one row per voxel of z = 6) and its PNG.
+  const meshing::VoxelImage open = random_image(12, 0.2, 9);
+  std::ofstream((dir / "open.raw").string(), std::ios::binary)
+      .write(reinterpret_cast<const char*>(open.data.data()), std::streamsize(open.data.size()));
+  const testing::CommandResult flow = testing::run_command(std::string(DEMFEM_BINARY) + " properties " + (dir / "open.raw").string() +
+                                                           " --dims 12 12 12 --only permeability --out " + (dir / "k.json").string() +
+                                                           " --lbm-field " + (dir / "flow").string());
+  ASSERT_EQ(flow.status, 0) << flow.output;
+  EXPECT_TRUE(std::filesystem::exists(dir / "flow.vti"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "flow_section.png")) << flow.output;
+  std::ifstream section((dir / "flow_section.csv").string());
+  std::string line;
+  std::getline(section, line);
+  EXPECT_EQ(line, "x,y,z,flowing,u_x,u_y,u_z,speed");
+  int rows = 0, flowing = 0;
+  while (std::getline(section, line)) ++rows, flowing += line.find(",6,1,") != std::string::npos ? 1 : 0;
+  EXPECT_EQ(rows, 144);
+  EXPECT_GT(flowing, 0);
   const nlohmann::json props = nlohmann::json::parse(std::ifstream((dir / "props.json").string()))["properties"];
   EXPECT_DOUBLE_EQ(props["porosity"]["value"].get<double>(), porosity(image));
   for (const char* key : {"specific_surface_area", "characteristic_length_1", "characteristic_length_2", "lacunarity",

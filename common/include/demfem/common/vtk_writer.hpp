@@ -1,6 +1,7 @@
 #pragma once
 // ParaView XML writers (.vtp poly data, .vtu unstructured grid, .pvd series), binary appended
 // raw encoding so 10^6-sphere frames stay small and fast to write.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -37,6 +38,8 @@ struct UnstructuredGrid {
 void write_vtp(const std::string& path, const PolyData& data);
 /// Writes a .vtu file; throws InputError likewise.
 void write_vtu(const std::string& path, const UnstructuredGrid& grid);
+/// Writes a .vti image of nx x ny x nz unit cells (voxel units) with Float64 cell arrays (x fastest).
+void write_vti(const std::string& path, const std::array<std::int64_t, 3>& dims, const std::vector<Array>& cell_data);
 /// Writes a .pvd collection: (time, file relative to the .pvd) for each frame.
 void write_pvd(const std::string& path, const std::vector<std::pair<double, std::string>>& frames);
 

@@ -5,6 +5,7 @@
 // the paper's set-up. Lattice units: voxel, time step, rest density 1.
 #include <cstddef>
 #include <functional>
+#include <vector>
 
 #include "demfem/meshing/image.hpp"
 
@@ -17,6 +18,7 @@ struct LbmOptions {
   double flux_tolerance = 1e-3;     ///< ... and the flux through every x plane is within this of their mean
   std::size_t check_every = 100;    ///< even (the AA pattern measures after an odd step)
   bool periodic_sides = false;      ///< y and z periodic too (sphere arrays); default: bounce-back side faces as the paper
+  bool keep_velocity = false;       ///< return the steady velocity field (PermeabilityResult::velocity)
   bool single_precision = true;     ///< populations in float (as deviations from rest: digits kept); false: double
   std::size_t max_steps = 200000;
   void validate() const;            ///< InputError naming the option
@@ -35,6 +37,7 @@ struct PermeabilityResult {
   double mflups = 0;                 ///< million fluid-cell updates per second
   double bytes_per_update = 0;       ///< memory traffic per fluid-cell update of the kernel (populations and links)
   double bytes_per_cell = 0;         ///< memory held per fluid cell
+  std::vector<double> velocity;      ///< with keep_velocity: u (3 per image voxel, x fastest), 0 where no flow
 };
 
 /// Runs the LBM to steady state; `progress` (when given) is called at every check with the step and k. A pore
