@@ -154,6 +154,7 @@ void add_voxelize_command(CLI::App& app, int& exit_code) {
   struct Args {
     std::string dem_dir, out;
     std::vector<double> strains;
+    double growth = 0;
   };
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand("voxelize", "deformed DEM states as binary images (a voxel is solid when its centre "
@@ -164,6 +165,10 @@ void add_voxelize_command(CLI::App& app, int& exit_code) {
       ->delimiter(',')
       ->required();
   cmd->add_option("--out", args->out, "folder for strain_S.mhd/.raw and voxelize.json")->required();
+  cmd->add_option("--sphere-growth", args->growth,
+                  "voxels added to every radius (0 to 0.49: an image model's rest frame is still its image)")
+      ->check(CLI::Range(0.0, 0.49))
+      ->capture_default_str();
   cmd->callback([args, &exit_code] {
     const double t0 = wall_seconds();
     const std::vector<std::pair<double, std::string>> frames = dem_frames(args->dem_dir);
@@ -192,13 +197,14 @@ void add_voxelize_command(CLI::App& app, int& exit_code) {
     json["region"] = "the strain-0 frame's sphere extent rounded out to whole voxels (for a model made from an image: its box)";
     json["compressed_height"] = "at strain e the image keeps the voxel layers whose centres lie below the top plate, "
                                 "lower z + (1 - e) height: ceil((1 - e) nz - 1/2) layers";
-    json["solid"] = "voxel centre inside a sphere of the frame (radii as at rest)";
+    json["solid"] = "voxel centre inside a sphere of the frame (radii as at rest, plus sphere_growth)";
+    json["sphere_growth"] = args->growth;
     json["normalised_by"] = "the strain-0 image of the sphere model (the model's own volume loss is not a strain effect)";
     json["images"] = nlohmann::json::array();
     double rest_porosity = 0;
     for (std::size_t n = 0; n < strains.size(); ++n) {
       const double s = strains[n];
-      const meshing::VoxelImage image = voxelize(states[n], grid, s);
+      const meshing::VoxelImage image = voxelize(states[n], grid, s, args->growth);
       const std::string name = fmt::format("strain_{:.4f}.mhd", s);
       meshing::write_mhd((std::filesystem::path(args->out) / name).string(), image);
       const double phi = porosity(image);

@@ -36,11 +36,11 @@ std::int64_t compressed_layers(const SampleGrid& grid, double strain) {
   return std::clamp<std::int64_t>(std::int64_t(std::ceil(plate - 0.5)), 0, grid.dims[2]);
 }
 
-meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain) {
+meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, double growth) {
   meshing::VoxelImage image = meshing::make_image({grid.dims[0], grid.dims[1], compressed_layers(grid, strain)});
   const std::int64_t nx = image.nx(), ny = image.ny(), nz = image.nz();
   for (std::size_t s = 0; s < frame.radii.size(); ++s) {
-    const double r = frame.radii[s], r2 = r * r;
+    const double r = frame.radii[s] + growth, r2 = r * r;
     double c[3];
     for (int a = 0; a < 3; ++a) c[a] = frame.centres[3 * s + a] - double(grid.lower[a]);
     // The voxels whose centres (i + 1/2) can lie within r of the centre.

@@ -82,6 +82,11 @@ TEST(Voxelize, TheRestFrameIsTheImageAndAShiftedFrameTheShiftedImage) {
   EXPECT_EQ(summary["images"].size(), 2u);
   EXPECT_EQ(summary["images"][1]["dims"], nlohmann::json::array({16, 16, 14}));
   EXPECT_TRUE(summary.contains("compressed_height"));
+  // Grown by up to half a voxel, the rest frame still gives the image: the radii are floor(EDT) - 1/2.
+  const testing::CommandResult grown = testing::run_command(std::string(DEMFEM_BINARY) + " voxelize " + (dir / "dem").string() +
+                                                            " --strains 0.125 --sphere-growth 0.49 --out " + (dir / "grown").string());
+  ASSERT_EQ(grown.status, 0) << grown.output;
+  EXPECT_EQ(read_bytes(dir / "grown/strain_0.0000.raw"), image.data);
 
   // A strain without a frame, a folder without frames, a truncated frame: one line, exit 2, nothing written.
   const std::string voxelize = std::string(DEMFEM_BINARY) + " voxelize ";

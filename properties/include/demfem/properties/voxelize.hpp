@@ -21,8 +21,10 @@ struct SampleGrid {
 };
 
 SampleGrid sample_grid(const SphereFrame& rest);
-/// The voxels of `grid` (height cut to the compressed sample at `strain`) whose centres lie in a sphere.
-meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain);
+/// The voxels of `grid` (height cut to the compressed sample at `strain`) whose centres lie in a sphere, its
+/// radius grown by `growth` (voxels; below 1/2 an image model's rest frame still gives its image, as its radii
+/// are floor(EDT) - 1/2, DESIGN.md §3.2).
+meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, double growth = 0);
 /// The number of voxel layers below the top plate at `strain`: centres under lower + (1 - strain) height.
 std::int64_t compressed_layers(const SampleGrid& grid, double strain);
 
