@@ -8,6 +8,7 @@
 
 #include "demfem/common/error.hpp"
 #include "demfem/common/vtk_reader.hpp"
+#include "demfem/meshing/fidelity.hpp"
 
 namespace demfem::properties {
 
@@ -37,23 +38,12 @@ std::int64_t compressed_layers(const SampleGrid& grid, double strain) {
 }
 
 meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, double growth) {
-  meshing::VoxelImage image = meshing::make_image({grid.dims[0], grid.dims[1], compressed_layers(grid, strain)});
-  const std::int64_t nx = image.nx(), ny = image.ny(), nz = image.nz();
-  for (std::size_t s = 0; s < frame.radii.size(); ++s) {
-    const double r = frame.radii[s] + growth, r2 = r * r;
-    double c[3];
-    for (int a = 0; a < 3; ++a) c[a] = frame.centres[3 * s + a] - double(grid.lower[a]);
-    // The voxels whose centres (i + 1/2) can lie within r of the centre.
-    const auto first = [&](int a) { return std::max<std::int64_t>(0, std::int64_t(std::ceil(c[a] - r - 0.5))); };
-    const auto last = [&](int a, std::int64_t n) { return std::min<std::int64_t>(n - 1, std::int64_t(std::floor(c[a] + r - 0.5))); };
-    for (std::int64_t k = first(2); k <= last(2, nz); ++k)
-      for (std::int64_t j = first(1); j <= last(1, ny); ++j)
-        for (std::int64_t i = first(0); i <= last(0, nx); ++i) {
-          const double dx = double(i) + 0.5 - c[0], dy = double(j) + 0.5 - c[1], dz = double(k) + 0.5 - c[2];
-          if (dx * dx + dy * dy + dz * dz <= r2) image.data[image.index(i, j, k)] = 1;
-        }
-  }
-  return image;
+  // The frame in the grid's coordinates (voxel (0,0,0) at the grid's lower corner), radii grown.
+  std::vector<Sphere> spheres(frame.radii.size());
+  for (std::size_t s = 0; s < spheres.size(); ++s)
+    spheres[s] = {frame.centres[3 * s] - double(grid.lower[0]), frame.centres[3 * s + 1] - double(grid.lower[1]),
+                  frame.centres[3 * s + 2] - double(grid.lower[2]), frame.radii[s] + growth};
+  return meshing::voxelize_spheres(spheres, {grid.dims[0], grid.dims[1], compressed_layers(grid, strain)});
 }
 
 std::vector<std::pair<double, std::string>> dem_frames(const std::string& dem_dir) {
