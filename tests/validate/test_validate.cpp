@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 #include <string>
@@ -165,6 +166,37 @@ TEST(Validate, ClampedPlatesReachBothModelsAndStiffenThem) {
   const auto dem_run = demfem::read_json((dir / "clamped" / "dem" / "run.json").string());
   EXPECT_EQ(dem_run["parameters"]["plates"], "clamped");
   EXPECT_GT(dem_run["plate_spheres"]["top"].get<int>(), 0);
+}
+
+TEST(Validate, PropertiesMeasureTheDeformedStatesBesideTheImage) {
+  const fs::path dir = scratch("properties");
+  const std::string file = tiny_case(dir);
+  std::ofstream(file, std::ios::app) << "[properties]\nstrains = [0.02]\nmeasure = \"porosity,specific_surface_area\"\n";
+  const Result r = run(file + " --out " + (dir / "out").string() + " --set reference_check.mesh_scale=0");
+  ASSERT_LE(r.status, 1) << r.output;
+  // The image, the model at rest and at 0.02, two scalars each; the model's rest state normalises to 1.
+  std::ifstream csv(dir / "out" / "properties" / "properties.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "state,strain,property,value,normalised_by_model_rest,normalised_by_image");
+  std::vector<std::string> rows;
+  while (std::getline(csv, line)) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_EQ(rows[0].rfind("image,,porosity,", 0), 0u) << rows[0];
+  EXPECT_EQ(rows[2].rfind("dem,0,porosity,", 0), 0u) << rows[2];
+  EXPECT_NE(rows[2].find(",1,"), std::string::npos) << rows[2];
+  // At strain 0.02 the 40-voxel box keeps the 39 layers below the plate (at 39.2).
+  std::ifstream mhd(dir / "out" / "properties" / "strain_0.0200.mhd");
+  const std::string header((std::istreambuf_iterator<char>(mhd)), std::istreambuf_iterator<char>());
+  EXPECT_NE(header.find("DimSize = 40 40 39"), std::string::npos) << header;
+  const auto summary = demfem::read_json((dir / "out" / "summary.json").string());
+  EXPECT_EQ(summary["properties"]["strains"], nlohmann::json::array({0.0, 0.02}));
+  // A strain the DEM does not record, or a name it does not know: exit 2 before any model runs.
+  for (const char* bad : {"properties.strains=[0.015]", "'properties.measure=\"porosity,permeance\"'"}) {
+    const Result refused = run(file + " --out " + (dir / "bad").string() + " --set " + std::string(bad));
+    EXPECT_EQ(refused.status, 2) << bad << ": " << refused.output;
+    EXPECT_FALSE(fs::exists(dir / "bad" / "dem")) << bad;
+  }
 }
 
 TEST(Validate, NoVerdictStandsOnAnUnconvergedReference) {

@@ -22,6 +22,7 @@
 #include "demfem/dem/parameters.hpp"
 #include "demfem/fem/mpi.hpp"
 #include "demfem/meshing/sphere_report.hpp"
+#include "properties_stage.hpp"
 #include "stages.hpp"
 
 namespace demfem::validation {
@@ -358,10 +359,17 @@ int validate_case(const ValidateOptions& options) {
   const Comparison comparison = compare_models(c, sample, dem, fem, search.converged, out);
   const nlohmann::json split = split_discrepancy(options, c, sample, dem, comparison, stage_s);
   if (!root) return kExitOk;
+  nlohmann::json pore_properties;
+  if (c.properties.enabled) {
+    const double t_properties = wall_seconds();
+    pore_properties = measure_deformed_states(c, sample, out);
+    stage_s["properties"] = wall_seconds() - t_properties;
+  }
 
   // The reference must be converged to a tenth of the tolerance it judges (issue 5 §2, issue 13 item 2).
   const nlohmann::json reference_error = to_json(search, c);
   nlohmann::json summary = validation_summary(options, c, sample, dem, sphere_model, fem, reference_error, comparison, split);
+  if (c.properties.enabled) summary["properties"] = pore_properties;
   summary["stage_wall_s"] = stage_s;
   summary["stages_note"] = "spheres + dem run on their own thread while mesh, fem and reference_check run";
   summary["wall_s"] = wall_seconds() - t_start;

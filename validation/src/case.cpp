@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "demfem/common/case_table.hpp"
+#include "demfem/properties/measure.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 
@@ -194,6 +195,24 @@ SweepSpec read_sweep(const toml::table* table, const meshing::SphereModelParams&
   return sweep;
 }
 
+PropertiesSpec read_properties(const toml::table* table, const LoadingSpec& loading) {
+  PropertiesSpec spec;
+  if (!table) return spec;
+  spec.enabled = true;
+  TableReader r(*table, "properties");
+  spec.strains = r.numbers("strains");
+  for (double s : spec.strains)
+    if (std::none_of(loading.strains.begin(), loading.strains.end(), [&](double l) { return std::abs(l - s) <= 1e-12; }))
+      throw InputError(fmt::format("properties.strains: {} is not one of the [loading] strains (the DEM records its states there)", s));
+  spec.measure = r.string("measure", "");
+  properties::parse_property_list(spec.measure, r.name("measure"));  // checked before any model runs
+  spec.sphere_growth = r.number("sphere_growth", 0);
+  if (!(spec.sphere_growth >= 0 && spec.sphere_growth <= 0.49))
+    throw InputError("properties.sphere_growth must lie in [0, 0.49] (voxels; the rest state must stay the image)");
+  r.reject_unknown();
+  return spec;
+}
+
 LoadingSpec read_loading(const toml::table* table) {
   LoadingSpec l;
   for (int i = 0; i <= 20; ++i) l.strains.push_back(0.005 * i);
@@ -285,6 +304,7 @@ Case load_case(const CaseDocument& document) {
     c.reference_check = read_reference_check(r.table("reference_check"));
     c.sweep = read_sweep(r.table("sweep"), c.spheres);
     c.crops = read_crops(r.table("crops"));
+    c.properties = read_properties(r.table("properties"), c.loading);
     if (c.section.position >= 0 && dims[c.section.axis] > 0 && c.section.position > double(dims[c.section.axis]))
       throw InputError("section.position lies outside the image box");
     // Tables that belong to other modules: they read and check their own keys.

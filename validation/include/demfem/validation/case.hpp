@@ -95,6 +95,15 @@ struct CropsSpec {
   bool from_table = false;  // the case has a [crops] table (else these defaults, which the run says it uses)
 };
 
+/// [properties] (issue 16): the DEM states at these strains voxelised (demfem voxelize) and measured (demfem
+/// properties) beside the case's own image; off without the table.
+struct PropertiesSpec {
+  bool enabled = false;
+  std::vector<double> strains;   // each one of [loading] strains; 0 is always measured
+  std::string measure;           // comma-separated property names; empty: all
+  double sphere_growth = 0;      // voxels added to each radius when voxelising (0 to 0.49)
+};
+
 struct Case {
   std::string name;
   std::string file;                    // the case file it came from
@@ -108,6 +117,7 @@ struct Case {
   ReferenceCheck reference_check;
   SweepSpec sweep;
   CropsSpec crops;
+  PropertiesSpec properties;
 };
 
 /// Reads and checks the validation's tables of a case: unknown keys, wrong types, a missing image, a NaN or
