@@ -50,25 +50,9 @@ void add_voxelize_command(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   cmd->callback([args, &exit_code] {
     const double t0 = wall_seconds();
-    const std::vector<std::pair<double, std::string>> frames = dem_frames(args->dem_dir);
-    const auto frame_at = [&](double strain) -> const std::string& {
-      for (const auto& [label, file] : frames)
-        if (std::abs(label - strain) <= 1e-9 * std::max(1.0, std::abs(strain))) return file;
-      std::vector<std::string> have;
-      for (const auto& f : frames) have.push_back(fmt::format("{:g}", f.first));
-      throw InputError(fmt::format("{}: no frame at strain {:g} (frames at {}); record it with demfem dem --record-strains",
-                                   args->dem_dir, strain, fmt::join(have, ", ")));
-    };
-    std::vector<double> strains = args->strains;
-    strains.push_back(0.0);
-    for (double s : strains)
-      if (!std::isfinite(s) || s < 0 || s >= 1) throw InputError(fmt::format("--strains: {} is not a strain in [0, 1)", s));
-    std::sort(strains.begin(), strains.end());
-    strains.erase(std::unique(strains.begin(), strains.end()), strains.end());
     // Every frame is read before the first image is written: a damaged one leaves nothing behind.
-    std::vector<SphereFrame> states;
-    for (double s : strains) states.push_back(read_sphere_frame(frame_at(s)));
-    const SampleGrid grid = sample_grid(states.front());
+    const std::vector<DemState> states = read_dem_states(args->dem_dir, args->strains);
+    const SampleGrid grid = sample_grid(states.front().frame);
     std::filesystem::create_directories(args->out);
     nlohmann::json json = run_info();
     json["source"] = args->dem_dir;
@@ -81,10 +65,10 @@ void add_voxelize_command(CLI::App& app, int& exit_code) {
     json["normalised_by"] = "the strain-0 image of the sphere model (the model's own volume loss is not a strain effect)";
     json["images"] = nlohmann::json::array();
     double rest_porosity = 0;
-    for (std::size_t n = 0; n < strains.size(); ++n) {
-      const double s = strains[n];
-      const meshing::VoxelImage image = voxelize(states[n], grid, s, args->growth);
-      const std::string name = fmt::format("strain_{:.4f}.mhd", s);
+    for (const DemState& state : states) {
+      const double s = state.strain;
+      const meshing::VoxelImage image = voxelize(state.frame, grid, s, args->growth);
+      const std::string name = state_image_name(s);
       meshing::write_mhd((std::filesystem::path(args->out) / name).string(), image);
       const double phi = porosity(image);
       if (s == 0.0) rest_porosity = phi;

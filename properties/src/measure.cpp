@@ -49,6 +49,13 @@ const std::vector<std::string>& property_names() {
   return names;
 }
 
+const std::vector<std::string>& scalar_property_keys() {
+  static const std::vector<std::string> keys = {"porosity",           "specific_surface_area", "characteristic_length_1",
+                                                "characteristic_length_2", "lacunarity",    "fractal_dimension",
+                                                "succolarity",        "permeability_voxel2",   "tortuosity"};
+  return keys;
+}
+
 std::set<std::string> parse_property_list(const std::string& list, const std::string& where) {
   std::set<std::string> names;
   for (std::size_t start = 0; !list.empty() && start <= list.size();) {

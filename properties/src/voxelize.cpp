@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "demfem/common/error.hpp"
 #include "demfem/common/vtk_reader.hpp"
@@ -46,16 +47,6 @@ meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, d
   return meshing::voxelize_spheres(spheres, {grid.dims[0], grid.dims[1], compressed_layers(grid, strain)});
 }
 
-std::vector<std::pair<double, std::string>> dem_frames(const std::string& dem_dir) {
-  const std::filesystem::path pvd = std::filesystem::path(dem_dir) / "dem.pvd";
-  if (!std::filesystem::exists(pvd))
-    throw InputError(fmt::format("{}: no DEM frames (dem.pvd): run `demfem dem ... --out {} --record-strains ...` first",
-                                 dem_dir, dem_dir));
-  std::vector<std::pair<double, std::string>> frames = vtk::read_pvd(pvd.string());
-  for (auto& [strain, file] : frames) file = (std::filesystem::path(dem_dir) / file).string();
-  return frames;
-}
-
 SphereFrame read_sphere_frame(const std::string& path) {
   const vtk::PolyData poly = vtk::read_vtp_points(path);
   SphereFrame frame;
@@ -67,5 +58,34 @@ SphereFrame read_sphere_frame(const std::string& path) {
   for (double r : frame.radii) require_positive(fmt::format("{}: a sphere radius", path), r);
   return frame;
 }
+
+std::vector<DemState> read_dem_states(const std::string& dem_dir, std::vector<double> strains) {
+  const std::filesystem::path pvd = std::filesystem::path(dem_dir) / "dem.pvd";
+  if (!std::filesystem::exists(pvd))
+    throw InputError(fmt::format("{}: no DEM frames (dem.pvd): run `demfem dem ... --out {} --record-strains ...` first",
+                                 dem_dir, dem_dir));
+  const std::vector<std::pair<double, std::string>> frames = vtk::read_pvd(pvd.string());
+  strains.push_back(0.0);
+  for (double s : strains)
+    if (!std::isfinite(s) || s < 0 || s >= 1) throw InputError(fmt::format("strain {} is not a strain in [0, 1)", s));
+  std::sort(strains.begin(), strains.end());
+  strains.erase(std::unique(strains.begin(), strains.end()), strains.end());
+  std::vector<DemState> states;
+  for (double strain : strains) {
+    const auto frame = std::find_if(frames.begin(), frames.end(), [&](const auto& f) {
+      return std::abs(f.first - strain) <= 1e-9 * std::max(1.0, std::abs(strain));
+    });
+    if (frame == frames.end()) {
+      std::vector<std::string> have;
+      for (const auto& f : frames) have.push_back(fmt::format("{:g}", f.first));
+      throw InputError(fmt::format("{}: no frame at strain {:g} (frames at {}); record it with demfem dem --record-strains",
+                                   dem_dir, strain, fmt::join(have, ", ")));
+    }
+    states.push_back({strain, read_sphere_frame((std::filesystem::path(dem_dir) / frame->second).string())});
+  }
+  return states;
+}
+
+std::string state_image_name(double strain) { return fmt::format("strain_{:.4f}.mhd", strain); }
 
 }  // namespace demfem::properties

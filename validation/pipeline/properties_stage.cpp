@@ -16,11 +16,6 @@
 namespace demfem::validation {
 namespace {
 
-/// The scalar of each property entry that the long-form table carries.
-const std::vector<std::string> kScalars = {"porosity",   "specific_surface_area", "characteristic_length_1", "characteristic_length_2",
-                                           "lacunarity", "fractal_dimension",     "succolarity",             "permeability_voxel2",
-                                           "tortuosity"};
-
 double scalar(const nlohmann::json& props, const std::string& key) {
   if (!props.contains(key) || !props[key]["value"].is_number()) return std::nan("");
   return props[key]["value"].get<double>();
@@ -35,25 +30,22 @@ nlohmann::json measure_deformed_states(const RunCase& c, const Sample& sample, c
   options.only = properties::parse_property_list(spec.measure, "properties.measure");
   const std::string dir = out + "/properties";
   std::filesystem::create_directories(dir);
-  // The frames at the table's strains, on the image box the plates load (z = 0 to nz).
-  const std::vector<std::pair<double, std::string>> frames = properties::dem_frames(out + "/dem");
+  // The states at the table's strains, on the image box the plates load (z = 0 to nz).
+  const std::vector<properties::DemState> dem_states = properties::read_dem_states(out + "/dem", spec.strains);
   properties::SampleGrid grid;
   grid.dims = sample.solid.dims;
-  std::vector<double> strains = spec.strains;
-  strains.insert(strains.begin(), 0.0);
-  std::sort(strains.begin(), strains.end());
-  strains.erase(std::unique(strains.begin(), strains.end()), strains.end());
+  std::vector<double> strains;
 
   nlohmann::json states = nlohmann::json::array();
   std::cout << "properties: the case's image\n" << std::flush;
   const nlohmann::json image_props = properties::measure_properties(sample.solid, options);
   states.push_back({{"state", "image"}, {"properties", image_props}});
   nlohmann::json rest_props;
-  for (double strain : strains) {
-    const auto frame = std::find_if(frames.begin(), frames.end(), [&](const auto& f) { return std::abs(f.first - strain) <= 1e-9; });
-    if (frame == frames.end()) throw InputError(fmt::format("properties: the DEM wrote no frame at strain {}", strain));
-    const meshing::VoxelImage image = properties::voxelize(properties::read_sphere_frame(frame->second), grid, strain, spec.sphere_growth);
-    const std::string name = fmt::format("strain_{:.4f}.mhd", strain);
+  for (const properties::DemState& dem_state : dem_states) {
+    const double strain = dem_state.strain;
+    strains.push_back(strain);
+    const meshing::VoxelImage image = properties::voxelize(dem_state.frame, grid, strain, spec.sphere_growth);
+    const std::string name = properties::state_image_name(strain);
     meshing::write_mhd(dir + "/" + name, image);
     std::cout << fmt::format("properties: DEM state at strain {:.4f} ({} x {} x {})\n", strain, image.nx(), image.ny(), image.nz())
               << std::flush;
@@ -65,7 +57,7 @@ nlohmann::json measure_deformed_states(const RunCase& c, const Sample& sample, c
   std::ofstream csv(dir + "/properties.csv");
   csv << "state,strain,property,value,normalised_by_model_rest,normalised_by_image\n";
   for (const nlohmann::json& state : states)
-    for (const std::string& key : kScalars) {
+    for (const std::string& key : properties::scalar_property_keys()) {
       const double value = scalar(state["properties"], key);
       if (std::isnan(value)) continue;
       const double by_rest = value / scalar(rest_props, key), by_image = value / scalar(image_props, key);

@@ -21,6 +21,8 @@ struct MeasureOptions {
 
 /// porosity, specific_surface_area, characteristic_lengths, lacunarity, fractal_dimension, succolarity, permeability.
 const std::vector<std::string>& property_names();
+/// The entries of measure_properties' JSON that hold one scalar `value` (what long-form tables carry).
+const std::vector<std::string>& scalar_property_keys();
 /// A comma-separated list of property_names() (empty: none, i.e. all); InputError naming `where` and the name.
 std::set<std::string> parse_property_list(const std::string& list, const std::string& where);
 /// The properties asked for as JSON, each {value, units, definition, ...}; the LBM's run under "lbm".

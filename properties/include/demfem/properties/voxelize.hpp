@@ -28,9 +28,18 @@ meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, d
 /// The number of voxel layers below the top plate at `strain`: centres under lower + (1 - strain) height.
 std::int64_t compressed_layers(const SampleGrid& grid, double strain);
 
-/// A DEM output folder's frames (dem.pvd) by strain; InputError when it has none.
-std::vector<std::pair<double, std::string>> dem_frames(const std::string& dem_dir);
 /// The spheres of one frame (.vtp positions and the `radius` array).
 SphereFrame read_sphere_frame(const std::string& path);
+
+struct DemState {
+  double strain = 0;
+  SphereFrame frame;
+};
+/// The states of a DEM output folder (dem.pvd and its frames) at `strains` and 0, sorted, every frame read: a
+/// folder without frames, a strain without a frame (the message lists the strains there are) or a damaged frame
+/// is an InputError before anything is made of them.
+std::vector<DemState> read_dem_states(const std::string& dem_dir, std::vector<double> strains);
+/// The file name of the image of the state at `strain`: strain_S.mhd (four decimals).
+std::string state_image_name(double strain);
 
 }  // namespace demfem::properties
