@@ -1,6 +1,6 @@
 // validate fcc|bcc|sandstone|all|list: the automatic DEM-FEM comparison (DESIGN.md §6).
 // Exit status: 0 pass, 1 ran but outside tolerance, 2 bad input or usage, 3 run failed, 4 ran but not judged (the
-// FEM reference did not converge within the case's budget).
+// FEM reference did not converge within the case's budget, or a fracture case's peak in loading rate and time step).
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -47,7 +47,8 @@ int main(int argc, char** argv) {
     CLI::App app{"validate " + demfem_version() + ": build the DEM and FEM models of a case, load both, compare them"};
     std::string which, out, cases_dir = data_directory("cases");
     validation::ValidateOptions options;
-    app.add_option("CASE", which, "fcc, bcc, sandstone (a name in the cases folder), a .toml file, all, or list")->required();
+    app.add_option("CASE", which, "fcc, bcc, sandstone, bcc_fracture (a name in the cases folder), a .toml file, all, or list")
+        ->required();
     app.add_option("--out", out, "output folder (default results/CASE)");
     app.add_flag("--quick", options.quick, "coarse models from the case's [quick] table (used by the tests)");
     bool sweep = false;

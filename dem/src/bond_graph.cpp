@@ -1,7 +1,9 @@
 #include "demfem/dem/bond_graph.hpp"
 
+#include <algorithm>
 #include <functional>
 #include <limits>
+#include <numeric>
 #include <queue>
 #include <unordered_map>
 #include <utility>
@@ -63,6 +65,46 @@ double BondGraph::shortest_path(const PairKey& pair, double limit) const {
     }
   }
   return std::numeric_limits<double>::infinity();
+}
+
+BondClusters intact_bond_clusters(const DemSystem& system) {
+  const std::size_t n = system.particles().size();
+  // Union-find with path halving; the root of every set is its lowest sphere, so the numbering below does not
+  // depend on the order of the bonds.
+  std::vector<std::int32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto root = [&parent](std::int32_t k) {
+    while (parent[k] != k) k = parent[k] = parent[parent[k]];
+    return k;
+  };
+  for (const Bond& b : system.bonds()) {
+    if (b.state != BondState::kIntact) continue;
+    const std::int32_t a = root(b.pair.i), c = root(b.pair.j);
+    if (a != c) parent[std::max(a, c)] = std::min(a, c);
+  }
+  std::vector<std::int64_t> size_of_root(n, 0);
+  for (std::size_t k = 0; k < n; ++k) ++size_of_root[root(static_cast<std::int32_t>(k))];
+  std::vector<std::int32_t> roots;
+  for (std::size_t k = 0; k < n; ++k)
+    if (size_of_root[k] > 0) roots.push_back(static_cast<std::int32_t>(k));
+  std::stable_sort(roots.begin(), roots.end(),
+                   [&](std::int32_t a, std::int32_t c) { return size_of_root[a] > size_of_root[c]; });
+  std::vector<std::int32_t> number_of_root(n, -1);
+  BondClusters clusters;
+  for (std::size_t c = 0; c < roots.size(); ++c) {
+    number_of_root[roots[c]] = static_cast<std::int32_t>(c);
+    clusters.sizes.push_back(size_of_root[roots[c]]);
+  }
+  clusters.cluster.resize(n);
+  for (std::size_t k = 0; k < n; ++k) clusters.cluster[k] = number_of_root[root(static_cast<std::int32_t>(k))];
+  return clusters;
+}
+
+std::int64_t BondClusters::count_with_share(double share) const {
+  std::int64_t fragments = 0;
+  while (fragments < static_cast<std::int64_t>(sizes.size()) && is_fragment(static_cast<std::int32_t>(fragments), share))
+    ++fragments;  // sizes descend
+  return fragments;
 }
 
 }  // namespace demfem::dem

@@ -71,6 +71,7 @@ bool CompressionRun::run(std::int64_t max_steps) {
     const double previous_strain = strain();
     if (!loading.record_hold) update_control_displacements(previous_displacements_);
     system_->step();
+    break_strains_.resize(system_->breaks().size(), strain());
     if (!loading.record_hold) {
       record_strain_crossings(previous_strain);
       finished_ = strain() >= request_.target_strain;

@@ -95,6 +95,7 @@ void CompressionRun::save_checkpoint(const std::string& path) const {
     write_event(out, first_contact_);
     write_event(out, first_pore_closing_);
     binary::write_value(out, pore_closing_contacts_);
+    binary::write_vector(out, break_strains_);
     binary::write_value(out, static_cast<std::uint8_t>(finished_));
     binary::write_value(out, wall_seconds_);
     if (!out) throw InputError(fmt::format("cannot write checkpoint {}", path));
@@ -136,6 +137,7 @@ void CompressionRun::restore(const std::string& path) {
     first_contact_ = read_event(in);
     first_pore_closing_ = read_event(in);
     binary::read_value(in, pore_closing_contacts_);
+    binary::read_vector(in, break_strains_);
     std::uint8_t finished = 0;
     binary::read_value(in, finished);
     finished_ = finished != 0;

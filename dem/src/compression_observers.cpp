@@ -141,12 +141,20 @@ std::pair<double, double> CompressionRun::equilibrium_measures() const {
   return {largest > 0 ? std::abs(top + bottom) / largest : 0.0, elastic > 0 ? system_->kinetic_energy() / elastic : 0.0};
 }
 
+RecordState CompressionRun::record_now(double target, std::int64_t hold_steps, bool converged, double motion) const {
+  const auto [imbalance, index] = equilibrium_measures();
+  RecordState r{target, system_->step_count(), hold_steps, converged, index, imbalance, motion, stress_zz()};
+  r.bonds_broken = static_cast<std::int64_t>(system_->breaks().size());
+  const FailureSummary f = failure();
+  r.fragments = f.fragments, r.largest_fragment_share = f.largest_fragment_share;
+  return r;
+}
+
 void CompressionRun::record_state(double target, std::int64_t hold_steps, bool converged, double motion) {
   update_control_displacements(current_displacements_);
   for (std::size_t k = 0; k < current_displacements_.size(); ++k)
     point_records_.push_back({static_cast<std::int32_t>(k), target, current_displacements_[k]});
-  const auto [imbalance, index] = equilibrium_measures();
-  record_states_.push_back({target, system_->step_count(), hold_steps, converged, index, imbalance, motion, stress_zz()});
+  record_states_.push_back(record_now(target, hold_steps, converged, motion));
   if (!request_.out_dir.empty()) write_frame(target);
   ++next_record_;
 }
@@ -164,8 +172,7 @@ void CompressionRun::record_strain_crossings(double previous_strain) {
     for (std::size_t k = 0; k < now.size(); ++k)
       point_records_.push_back(
           {static_cast<std::int32_t>(k), target, previous_displacements[k] + w * (now[k] - previous_displacements[k])});
-    const auto [imbalance, index] = equilibrium_measures();
-    record_states_.push_back({target, system_->step_count(), 0, true, index, imbalance, 0.0, stress_zz()});
+    record_states_.push_back(record_now(target, 0, true, 0.0));
     if (!request_.out_dir.empty()) write_frame(target);
     ++next_record_;
   }

@@ -55,7 +55,12 @@ void CompressionRun::write_frame(double strain_label) {
     radius.values.push_back(p.radius[k]);
     row.values.push_back(sphere_rows_[k]);
   }
-  data.point_data = {radius, displacement, velocity, rotation, row};
+  // The fragment each sphere belongs to (0 the largest; -1 debris, a cluster below fragment_share).
+  vtk::Array fragment{"fragment", 1, {}};
+  const BondClusters clusters = intact_bond_clusters(s);
+  const double share = request_.params.compression.fragment_share;
+  for (std::int32_t c : clusters.cluster) fragment.values.push_back(clusters.is_fragment(c, share) ? c : -1);
+  data.point_data = {radius, displacement, velocity, rotation, row, fragment};
   // Bonds as lines (PFC pb_state code and the parallel bond's force |F̄_n n + F̄_s|, zero once broken); bonds
   // across a periodic boundary are not drawn.
   vtk::Array state{"bond_state", 1, {}}, force{"bond_force", 1, {}}, normal{"bond_normal_force", 1, {}},
@@ -99,6 +104,26 @@ ModulusMeasure CompressionRun::modulus() const {
   }
   m.value = two_point_modulus(loading.record_hold ? equilibria : rows_, m.strain_from, m.strain_to);
   return m;
+}
+
+FailureSummary CompressionRun::failure() const {
+  FailureSummary f;
+  f.final_strain = strain();
+  const auto peak = std::max_element(rows_.begin(), rows_.end(),
+                                     [](const StressStrainRow& a, const StressStrainRow& b) { return a.stress_zz < b.stress_zz; });
+  f.peak_stress = peak->stress_zz, f.peak_strain = peak->strain;
+  double sum = 0;
+  int count = 0;
+  for (const StressStrainRow& r : rows_)
+    if (r.strain >= 0.9 * f.final_strain) sum += r.stress_zz, ++count;
+  f.residual_stress = sum / count;  // the last row is always in the window
+  f.bonds = static_cast<std::int64_t>(system_->bonds().size());
+  for (const BondBreak& b : system_->breaks()) ++(b.mode == BondState::kBrokenTension ? f.broken_tension : f.broken_shear);
+  const BondClusters clusters = intact_bond_clusters(*system_);
+  f.fragments = clusters.count_with_share(request_.params.compression.fragment_share);
+  f.largest_fragment_share =
+      static_cast<double>(clusters.sizes.front()) / static_cast<double>(system_->particles().size());
+  return f;
 }
 
 nlohmann::json CompressionRun::summary() const {
@@ -147,7 +172,8 @@ nlohmann::json CompressionRun::summary() const {
   for (const RecordState& r : record_states_) {
     records.push_back({{"strain", r.strain}, {"step", r.step}, {"hold_steps", r.hold_steps}, {"converged", r.converged},
                        {"quasi_static_index", r.quasi_static_index}, {"force_imbalance", r.force_imbalance},
-                       {"motion", r.motion}, {"stress_zz", r.stress_zz}});
+                       {"motion", r.motion}, {"stress_zz", r.stress_zz}, {"bonds_broken", r.bonds_broken},
+                       {"fragments", r.fragments}, {"largest_fragment_share", r.largest_fragment_share}});
     worst_record = std::max(worst_record, r.quasi_static_index);
     unconverged += !r.converged;
   }
@@ -166,6 +192,16 @@ nlohmann::json CompressionRun::summary() const {
   j["contacts_formed"] = contacts_seen_.size();
   j["pore_closing_contacts"] = pore_closing_contacts_;
   j["breaks"] = s.breaks().size();
+  const FailureSummary f = failure();
+  j["failure"] = {{"peak_stress", f.peak_stress},
+                  {"peak_strain", f.peak_strain},
+                  {"residual_stress", f.residual_stress},
+                  {"residual_stress_window", "mean of the stress rows over the last tenth of the strain reached"},
+                  {"bonds_broken_tension", f.broken_tension},
+                  {"bonds_broken_shear", f.broken_shear},
+                  {"fragments", f.fragments},
+                  {"fragment_share", request_.params.compression.fragment_share},
+                  {"largest_fragment_share", f.largest_fragment_share}};
   j["wall_s"] = wall_seconds_;
   if (!restarted_from_.empty()) j["restarted_from"] = restarted_from_;
   return j;
@@ -198,10 +234,11 @@ void CompressionRun::write_outputs() const {
   }
   {
     std::ofstream out = open(dir + "/breaks.csv");
-    out << "step,time,bond,sphere_i,sphere_j,mode,x,y,z\n";
-    for (const BondBreak& b : system_->breaks()) {
+    out << "step,time,strain,bond,sphere_i,sphere_j,mode,x,y,z\n";
+    for (std::size_t k = 0; k < system_->breaks().size(); ++k) {
+      const BondBreak& b = system_->breaks()[k];
       const Bond& bond = system_->bonds()[b.bond];
-      out << fmt::format("{},{},{},{},{},{},{},{},{}\n", b.step, b.time, b.bond, sphere_rows_[bond.pair.i],
+      out << fmt::format("{},{},{},{},{},{},{},{},{},{}\n", b.step, b.time, break_strains_[k], b.bond, sphere_rows_[bond.pair.i],
                          sphere_rows_[bond.pair.j],
                          b.mode == BondState::kBrokenTension ? "tension" : "shear", b.location.x, b.location.y,
                          b.location.z);

@@ -191,6 +191,8 @@ const std::vector<Key>& keys() {
                            one([](DemParameters& p) -> double& { return p.compression.hold_transit_times; })));
     k.push_back(number_key("pore_closing_ratio",
                            one([](DemParameters& p) -> double& { return p.compression.pore_closing_ratio; })));
+    k.push_back(number_key("fragment_share",
+                           one([](DemParameters& p) -> double& { return p.compression.fragment_share; })));
     return k;
   }();
   return all;
@@ -236,13 +238,15 @@ void CompressionParams::validate() const {
     throw InputError(fmt::format("walls overlap: top_wall {} is not above bottom_wall {}", top_wall, bottom_wall));
   if (!std::isnan(modulus_strain_from) && !std::isnan(modulus_strain_to) && !(modulus_strain_to > modulus_strain_from))
     throw InputError("modulus_strain_to must be greater than modulus_strain_from");
-  // A bond path is never shorter than the centre distance (triangle inequality): a ratio of 1 or less would
-  // call every new contact pore-closing.
   require_positive("hold_tolerance", hold_tolerance);
   if (hold_tolerance >= 1.0) throw InputError("hold_tolerance must be below 1");
   require_positive("hold_transit_times", hold_transit_times);
+  // A bond path is never shorter than the centre distance (triangle inequality): a ratio of 1 or less would
+  // call every new contact pore-closing.
   if (!(pore_closing_ratio > 1.0) || !std::isfinite(pore_closing_ratio))
     throw InputError(fmt::format("pore_closing_ratio must be a finite number above 1, got {}", pore_closing_ratio));
+  if (!(fragment_share > 0.0 && fragment_share <= 1.0))
+    throw InputError(fmt::format("fragment_share must be a share of the spheres in (0, 1], got {}", fragment_share));
 }
 
 void set_parameter(DemParameters& params, const std::string& key, const std::string& value_text) {

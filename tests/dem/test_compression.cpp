@@ -310,6 +310,25 @@ TEST(DemBondGraph, PathsKeepTrackOfThePeriodicImage) {
   EXPECT_DOUBLE_EQ(graph.shortest_path({0, 5, 0, 0}, 100.0), 5.0);
 }
 
+TEST(DemBondGraph, ClustersAreTheBondConnectedPiecesLargestFirst) {
+  // Three touching spheres along x, two more far off, one alone; then two pairs of equal size.
+  const std::vector<Sphere> spheres = {{10, 0, 0, 0.5}, {11, 0, 0, 0.5}, {0, 0, 0, 0.5}, {1, 0, 0, 0.5},
+                                       {2, 0, 0, 0.5},  {20, 0, 0, 0.5}};
+  DemSystem system(EngineParams{}, spheres);
+  system.bond_initial_contacts();
+  ASSERT_EQ(system.bonds().size(), 3u);
+  const BondClusters clusters = intact_bond_clusters(system);
+  EXPECT_EQ(clusters.sizes, (std::vector<std::int64_t>{3, 2, 1}));
+  EXPECT_EQ(clusters.cluster, (std::vector<std::int32_t>{1, 1, 0, 0, 0, 2}));
+  EXPECT_EQ(clusters.count_with_share(0.01), 3);
+  EXPECT_EQ(clusters.count_with_share(0.3), 2);  // 2 of 6 spheres is a fragment at 30 %, 1 of 6 is debris
+  EXPECT_EQ(clusters.count_with_share(0.5), 1);
+  const std::vector<Sphere> pairs = {{10, 0, 0, 0.5}, {11, 0, 0, 0.5}, {0, 0, 0, 0.5}, {1, 0, 0, 0.5}};
+  DemSystem two(EngineParams{}, pairs);
+  two.bond_initial_contacts();
+  EXPECT_EQ(intact_bond_clusters(two).cluster, (std::vector<std::int32_t>{0, 0, 1, 1}));  // the lower sphere first
+}
+
 /// Spheres of radius 0.5 at (x, 0.5, z).
 std::vector<Sphere> profile(const std::vector<std::pair<double, double>>& xz) {
   std::vector<Sphere> spheres;
@@ -386,20 +405,32 @@ TEST(DemCompression, BreaksNameTheInputRowsOfTheirSpheres) {
   std::ifstream csv(request.out_dir + "/breaks.csv");
   std::string line;
   std::getline(csv, line);
-  ASSERT_EQ(line, "step,time,bond,sphere_i,sphere_j,mode,x,y,z");
+  ASSERT_EQ(line, "step,time,strain,bond,sphere_i,sphere_j,mode,x,y,z");
   std::size_t lines = 0;
+  double previous_strain = 0;
   while (std::getline(csv, line)) {
     std::vector<std::string> field;
     std::stringstream row(line);
     for (std::string value; std::getline(row, value, ',');) field.push_back(value);
-    ASSERT_EQ(field.size(), 9u) << line;
-    const Sphere& a = spheres.at(std::stoul(field[3]));
-    const Sphere& b = spheres.at(std::stoul(field[4]));
-    EXPECT_NEAR(std::stod(field[6]), 0.5 * (a.x + b.x), 0.05) << line;
-    EXPECT_NEAR(std::stod(field[8]), 0.5 * (a.z + b.z), 0.05) << line;
+    ASSERT_EQ(field.size(), 10u) << line;
+    // The strain at the break: within the run, never decreasing, and the plate's strain at that step.
+    const double strain = std::stod(field[2]);
+    EXPECT_GE(strain, previous_strain) << line;
+    EXPECT_LE(strain, run.strain()) << line;
+    previous_strain = strain;
+    const Sphere& a = spheres.at(std::stoul(field[4]));
+    const Sphere& b = spheres.at(std::stoul(field[5]));
+    EXPECT_NEAR(std::stod(field[7]), 0.5 * (a.x + b.x), 0.05) << line;
+    EXPECT_NEAR(std::stod(field[9]), 0.5 * (a.z + b.z), 0.05) << line;
     ++lines;
   }
   EXPECT_EQ(lines, run.system().breaks().size());
+  // Every break is counted by its mode, and the column is in pieces: with the bonds of a tree broken, one
+  // cluster more than bonds remain intact per broken bond.
+  const FailureSummary failure = run.failure();
+  EXPECT_EQ(static_cast<std::size_t>(failure.broken_tension + failure.broken_shear), lines);
+  EXPECT_EQ(failure.fragments, 1 + failure.broken_tension + failure.broken_shear);
+  EXPECT_EQ(run.record_states().back().bonds_broken, failure.broken_tension + failure.broken_shear);
   std::filesystem::remove_all(request.out_dir);
 }
 
@@ -471,6 +502,33 @@ TEST(DemCompression, ResultsDoNotDependOnTheThreadCount) {
   omp_set_num_threads(1);
   EXPECT_EQ(results[0], results[1]);
   EXPECT_EQ(results[0], results[2]);
+}
+
+TEST(DemCompression, FractureIsIndependentOfTheThreadCount) {
+  // A jittered block with the paper's weak bonds (tensile 4e3, cohesion 5e3: bond strain ~0.002) compressed to
+  // 0.02, well past its first breaks: the breaks, their order and the failure summary are the same on 1 and 3
+  // threads (bonds break in a pass over packs that the threads share).
+  CompressionRequest request = block_request(cubic_block(17, 16, 18, 0.08), 0.02);
+  request.params.engine.bond.tensile_strength = 4e3;
+  request.params.engine.bond.cohesion = 5e3;
+  request.params.compression.record_hold = false;
+  request.params.compression.loading_transit_times = 4.0;
+  std::vector<std::vector<double>> results;
+  for (int threads : {1, 3}) {
+    omp_set_num_threads(threads);
+    CompressionRun run(request);
+    ASSERT_TRUE(run.run());
+    std::vector<double> values = flatten(run);
+    for (const BondBreak& b : run.system().breaks())
+      values.insert(values.end(), {static_cast<double>(b.step), static_cast<double>(b.bond), static_cast<double>(b.mode)});
+    const FailureSummary f = run.failure();
+    values.insert(values.end(), {f.peak_stress, f.peak_strain, f.residual_stress, static_cast<double>(f.fragments),
+                                 f.largest_fragment_share});
+    EXPECT_GT(run.system().breaks().size(), 100u);
+    results.push_back(values);
+  }
+  omp_set_num_threads(1);
+  EXPECT_EQ(results[0], results[1]);
 }
 
 TEST(DemPeerScene, SlidingFccIsIndependentOfTheThreadCount) {

@@ -98,7 +98,7 @@ void expect_consistent_outputs(const fs::path& dir) {
 TEST(Validate, ListNamesTheShippedCases) {
   const Result r = run("list");
   EXPECT_EQ(r.status, 0);
-  for (const char* name : {"fcc", "bcc", "sandstone", "berea_deepore", "pang_1_12", "pang_1_29"})
+  for (const char* name : {"fcc", "bcc", "bcc_fracture", "sandstone", "berea_deepore", "pang_1_12", "pang_1_29"})
     EXPECT_NE(r.output.find(name), std::string::npos) << name;
 }
 
@@ -285,6 +285,96 @@ TEST(Validate, BadCaseFilesExitWithTwo) {
   const Result quick = run((dir / "no_quick.toml").string() + " --quick --out " + (dir / "out").string());
   EXPECT_EQ(quick.status, 2) << quick.output;
   EXPECT_NE(quick.output.find("no_quick.toml: --quick needs a [quick] table"), std::string::npos) << quick.output;
+}
+
+namespace {
+
+std::vector<std::map<std::string, std::string>> read_csv_rows(const fs::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  std::stringstream head(line);
+  for (std::string h; std::getline(head, h, ',');) header.push_back(h);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::map<std::string, std::string> values;
+    for (const std::string& h : header) std::getline(row, values[h], ',');
+    rows.push_back(values);
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST(Validate, FractureReportsItsPeakBreaksFragmentsAndConvergence) {
+  // The quick BCC fracture case (50^3, the paper's weak bonds): the summary agrees with the DEM's own files, the
+  // pieces only ever split, the time step is converged, and the exit status follows the rate search.
+  const fs::path dir = scratch("bcc_fracture");
+  const Result r = run("bcc_fracture --quick --out " + dir.string());
+  const auto summary = demfem::read_json((dir / "summary.json").string());
+  ASSERT_EQ(summary["mode"], "fracture") << r.output;
+  const bool converged = summary["convergence"]["converged"].get<bool>();
+  EXPECT_EQ(r.status, converged ? 0 : 4) << r.output;
+  EXPECT_EQ(summary["pass"].get<bool>(), converged);
+
+  const auto& fracture = summary["fracture"];
+  double peak = 0;
+  for (const auto& row : read_csv_rows(dir / "dem" / "stress_strain.csv")) peak = std::max(peak, std::stod(row.at("stress_zz")));
+  EXPECT_EQ(fracture["peak_stress"].get<double>(), peak);
+  const auto breaks = read_csv_rows(dir / "dem" / "breaks.csv");
+  const auto tension = std::count_if(breaks.begin(), breaks.end(), [](const auto& b) { return b.at("mode") == "tension"; });
+  EXPECT_EQ(fracture["bonds_broken"].get<std::size_t>(), breaks.size());
+  EXPECT_EQ(fracture["bonds_broken_tension"].get<long>(), tension);
+  EXPECT_GT(breaks.size(), fracture["bonds"].get<std::size_t>() / 4) << "the quick case should fall apart";
+  EXPECT_LT(fracture["peak_stress"].get<double>(), 5e4) << "weaker than the paper's bonds allow (see the case file)";
+
+  // Clusters of intact bonds only split: the largest never grows, and the frames are those of [loading].
+  double largest = 1.0;
+  std::size_t frames = 0;
+  for (const auto& frame : fracture["frames"]) {
+    EXPECT_LE(frame["largest_fragment_share"].get<double>(), largest) << frame;
+    largest = frame["largest_fragment_share"].get<double>();
+    EXPECT_GE(frame["fragments"].get<int>(), 1);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 7u);  // the strains after 0
+  EXPECT_EQ(fracture["fragments"], fracture["frames"].back()["fragments"]);
+
+  // The search: every rate twice as slow as the one before, the slowest reported; half the time step moves the
+  // peak by less than the tolerance (measured 0.0 % and 0.15 % on the full case, 0.8 % on this one).
+  const auto& runs = summary["convergence"]["runs"];
+  ASSERT_GE(runs.size(), 3u);
+  for (std::size_t k = 1; k + 1 < runs.size(); ++k)
+    EXPECT_EQ(runs[k]["loading_transit_times"].get<double>(), 2 * runs[k - 1]["loading_transit_times"].get<double>());
+  EXPECT_EQ(summary["convergence"]["reported_run"], runs[runs.size() - 2]["run"]);
+  EXPECT_EQ(summary["dem"]["loading_transit_times"], runs[runs.size() - 2]["loading_transit_times"]);
+  EXPECT_LT(summary["convergence"]["peak_change_half_time_step"].get<double>(), summary["convergence"]["peak_tolerance"].get<double>());
+  EXPECT_EQ(read_csv_rows(dir / "fracture_convergence.csv").size(), runs.size());
+  for (const char* f : {"stress_strain.png", "fracture_frames.csv", "run.json", "dem/dem.pvd", "fracture_frames/strain_0.0120.png"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  EXPECT_FALSE(fs::exists(dir / "convergence" / "rate_100" / "frames"));  // only the reported run keeps its frames
+
+  // What a fracture case cannot use is refused before anything runs.
+  const fs::path bad = dir / "bad.toml";
+  for (const auto& [extra, words] :
+       {std::pair<std::string, std::string>{"[fem]\ndegree = 1\n", "[fem] has no use in a fracture case"},
+        {"[tolerances]\nrel_rms_uz = 0.1\n", "[tolerances] has no use in a fracture case"}}) {
+    std::ofstream(bad) << "[geometry]\nsource = \"generator\"\nlattice = \"bcc\"\nsize = 30\n[dem]\nrecord_hold = false\n"
+                          "[fracture]\n"
+                       << extra;
+    const Result refused = run(bad.string() + " --out " + (dir / "bad").string());
+    EXPECT_EQ(refused.status, 2) << refused.output;
+    EXPECT_NE(refused.output.find(words), std::string::npos) << refused.output;
+  }
+  std::ofstream(bad) << "[geometry]\nsource = \"generator\"\nlattice = \"bcc\"\nsize = 30\n[fracture]\n";
+  const Result held = run(bad.string() + " --out " + (dir / "bad").string());
+  EXPECT_EQ(held.status, 2) << held.output;
+  EXPECT_NE(held.output.find("record_hold = false"), std::string::npos) << held.output;
+  const Result sweep = run("bcc_fracture --sweep --out " + (dir / "bad").string());
+  EXPECT_EQ(sweep.status, 2) << sweep.output;
+  EXPECT_NE(sweep.output.find("runs the DEM alone"), std::string::npos) << sweep.output;
 }
 
 TEST(Validate, SweepJudgesEveryRunAgainstTheFinestFemAndAgreesWithValidate) {

@@ -42,7 +42,12 @@ const char* kMinimal = "[geometry]\nsource = \"generator\"\nlattice = \"bcc\"\ns
 
 TEST(Case, ShippedCasesLoadAndMatchTheGeneratorDefaults) {
   EXPECT_EQ(list_cases(cases_dir()),
-            (std::vector<std::string>{"bcc", "berea_deepore", "fcc", "pang_1_12", "pang_1_29", "sandstone"}));
+            (std::vector<std::string>{"bcc", "bcc_fracture", "berea_deepore", "fcc", "pang_1_12", "pang_1_29", "sandstone"}));
+  // The fracture case is the bcc case's lattice with the paper's weak bonds (paper §4.4).
+  const Case fracture = load_case(cases_dir() + "/bcc_fracture.toml");
+  EXPECT_TRUE(fracture.fracture.enabled);
+  EXPECT_EQ(fracture.fracture.paper.at("peak_stress"), 5e4);
+  EXPECT_EQ(fracture.loading.strains.back(), 0.05);
   for (const char* rock : {"berea_deepore", "pang_1_12", "pang_1_29"}) {  // rocks the defaults were not tuned on
     const Case c = load_case(cases_dir() + "/" + rock + ".toml");
     EXPECT_TRUE(c.spheres_auto.enabled) << rock;
@@ -123,6 +128,14 @@ TEST(Case, BadCaseFilesNameTheProblem) {
   EXPECT_NE(error_of(std::string(kMinimal) + "[tolerances]\nmax_abs_uz = nan\n").find("tolerances.max_abs_uz"), std::string::npos);
   EXPECT_NE(error_of(std::string(kMinimal) + "[crops]\nsize = 4.5\n").find("crops.size"), std::string::npos);
   EXPECT_NE(error_of(std::string(kMinimal) + "[section]\naxis = \"w\"\n").find("section.axis"), std::string::npos);
+  // [fracture] (issue 18): its own keys checked, and the tables a DEM-only run would ignore refused.
+  EXPECT_NE(error_of(std::string(kMinimal) + "[fracture]\npeak_tolerance = 0\n").find("fracture.peak_tolerance"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[fracture]\npeak_tolerance = nan\n").find("fracture.peak_tolerance"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[fracture]\nmax_rate_halvings = 0\n").find("fracture.max_rate_halvings"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[fracture]\nrate = 1\n").find("unknown key fracture.rate"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[fracture.paper]\npeak_stress = \"big\"\n").find("fracture.paper.peak_stress"),
+            std::string::npos);
+  EXPECT_NE(error_of(std::string(kMinimal) + "[fracture]\n[mesh]\n").find("[mesh] has no use in a fracture case"), std::string::npos);
   EXPECT_THROW(load_case("/nonexistent/case.toml"), InputError);
   const Case ok = load_case(write_case("ok.toml", std::string(kMinimal) + "[dem]\n[fem]\n"));
   EXPECT_EQ(ok.geometry.size, 20);

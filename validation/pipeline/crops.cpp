@@ -147,6 +147,7 @@ int validate_crops(const ValidateOptions& options) {
   const bool root = fem::MpiSession::rank() == 0;
   const double t_start = wall_seconds();
   const RunCase c = resolve_case(options);
+  refuse_fracture_case(c, "--crops");
   if (c.geometry.source != GeometrySpec::Source::kFile)
     throw InputError(fmt::format("--crops needs a case whose [geometry] is an image file; {} is generated", c.name));
   const CropsSpec& spec = c.crops;

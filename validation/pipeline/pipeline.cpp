@@ -306,6 +306,7 @@ int validate_case(const ValidateOptions& options) {
   const double t_start = wall_seconds();
   const std::string& out = options.out_dir;
   const RunCase c = resolve_case(options);
+  if (c.fracture.enabled) return validate_fracture(options, c, t_start);
   const std::vector<double>& strains = c.loading.strains;
   nlohmann::json stage_s;
 

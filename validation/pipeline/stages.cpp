@@ -104,6 +104,10 @@ RunCase resolve_case(const ValidateOptions& options) {
     c.dem.compression.plates = c.loading.boundary == "clamped" ? dem::Plates::kClamped : dem::Plates::kRoller;
     c.dem.engine.validate();
     c.dem.compression.validate();
+    if (c.fracture.enabled && c.dem.compression.record_hold)
+      throw InputError(fmt::format("{}: a fracture case loads continuously: set [dem] record_hold = false (a hold at each "
+                                   "frame would let the cracks run at a standing plate)",
+                                   resolved_path));
     meshing::read_mesh_table(c.mesh, document);
     // The comparison reads displacements to a thousandth of its tolerance at best, so the CG stops at a relative
     // residual of 1e-6 (fem.relative_tolerance overrides): on a 100^3 Berea crop (383k P2 DoFs) the control-point
@@ -126,6 +130,11 @@ RunCase resolve_case(const ValidateOptions& options) {
     if (fem::MpiSession::rank() == 0) std::remove(resolved_path.c_str());
     throw InputError(message);
   }
+}
+
+void refuse_fracture_case(const RunCase& c, const std::string& mode) {
+  if (c.fracture.enabled)
+    throw InputError(fmt::format("case {}: {} compares DEM and FEM variants; a fracture case ([fracture]) runs the DEM alone", c.name, mode));
 }
 
 nlohmann::json validate_run_info(const ValidateOptions& options, const std::string& resolved_path) {
@@ -258,6 +267,7 @@ DemModelRun run_dem_model(const RunCase& c, const meshing::SphereModelParams& pa
   }
   if (run.first_pore_closing_contact()) outcome.pore_closing_strain = run.first_pore_closing_contact()->strain;
   outcome.summary = run.summary();
+  outcome.failure = run.failure();
   if (const std::optional<double> modulus = run.modulus().value) outcome.effective_modulus = *modulus;
   outcome.bonds = run.system().bonds().size();
   outcome.steps = run.system().step_count();

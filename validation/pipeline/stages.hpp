@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "demfem/dem/compression.hpp"
 #include "demfem/dem/parameters.hpp"
 #include "demfem/fem/elasticity.hpp"
 #include "demfem/meshing/image_mesher.hpp"
@@ -78,6 +79,7 @@ struct DemModelRun {
   std::size_t bonds = 0;  // initial bonds
   std::int64_t steps = 0;
   nlohmann::json summary;   // the DEM driver's run.json, for the output only
+  dem::FailureSummary failure;
   double spheres_s = 0, dem_s = 0;
   double wall_s() const { return spheres_s + dem_s; }
 };
@@ -185,6 +187,13 @@ struct ReferenceSearch {
 /// `first` is the solve on the case's mesh (with its ParaView output); later levels evaluate every point of
 /// the sample and search their own self-contact, so that any of them can become the reference. Collective.
 ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemModelRun first);
+
+/// `validate CASE` for a case with [fracture] (fracture.cpp): the DEM alone, past its peak, with the peak's
+/// convergence in loading rate and time step. Returns kExitOk when converged (or not checked), else kExitNotJudged.
+int validate_fracture(const ValidateOptions& options, const RunCase& c, double t_start);
+
+/// A sweep or crops run refuses a fracture case: `mode` names the option.
+void refuse_fracture_case(const RunCase& c, const std::string& mode);
 
 /// The search as the summary reports it (fem.discretisation_error).
 nlohmann::json to_json(const ReferenceSearch& search, const Case& c);

@@ -80,6 +80,7 @@ int validate_sweep(const ValidateOptions& options) {
   const double t_start = wall_seconds();
   const std::string& out = options.out_dir;
   const RunCase c = resolve_case(options);
+  refuse_fracture_case(c, "--sweep");
   const SweepSpec& sweep = c.sweep;
   if (root && !sweep.from_table) {
     std::vector<double> eps;

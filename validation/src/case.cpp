@@ -213,6 +213,24 @@ PropertiesSpec read_properties(const toml::table* table, const LoadingSpec& load
   return spec;
 }
 
+FractureSpec read_fracture(const toml::table* table) {
+  FractureSpec spec;
+  if (!table) return spec;
+  spec.enabled = true;
+  TableReader r(*table, "fracture");
+  spec.convergence_check = r.boolean("convergence_check", spec.convergence_check);
+  spec.peak_tolerance = r.number("peak_tolerance", spec.peak_tolerance);
+  if (!(spec.peak_tolerance > 0 && spec.peak_tolerance < 1))
+    throw InputError("fracture.peak_tolerance must lie in (0, 1) (a relative change of the peak stress)");
+  spec.max_rate_halvings = int(r.integer("max_rate_halvings", spec.max_rate_halvings, 1, 10));
+  if (const toml::table* paper = r.table("paper")) {
+    TableReader p(*paper, "fracture.paper");
+    for (const auto& [key, node] : *paper) spec.paper[std::string(key.str())] = p.number(std::string(key.str()), 0);
+  }
+  r.reject_unknown();
+  return spec;
+}
+
 LoadingSpec read_loading(const toml::table* table) {
   LoadingSpec l;
   for (int i = 0; i <= 20; ++i) l.strains.push_back(0.005 * i);
@@ -305,6 +323,11 @@ Case load_case(const CaseDocument& document) {
     c.sweep = read_sweep(r.table("sweep"), c.spheres);
     c.crops = read_crops(r.table("crops"));
     c.properties = read_properties(r.table("properties"), c.loading);
+    c.fracture = read_fracture(r.table("fracture"));
+    if (c.fracture.enabled)
+      for (const char* unused : {"fem", "mesh", "tolerances", "reference_check", "sweep", "crops", "properties", "section"})
+        if (root.contains(unused))
+          throw InputError(fmt::format("[{}] has no use in a fracture case (the DEM alone runs): remove it", unused));
     if (c.section.position >= 0 && dims[c.section.axis] > 0 && c.section.position > double(dims[c.section.axis]))
       throw InputError("section.position lies outside the image box");
     // Tables that belong to other modules: they read and check their own keys.

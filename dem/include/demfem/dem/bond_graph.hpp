@@ -30,4 +30,18 @@ class BondGraph {
   std::vector<Edge> edges_;
 };
 
+/// The solid's pieces as the bonds hold them now (paper §4.4's fragments): the clusters of spheres joined by
+/// intact bonds, numbered by size, the largest first (equal sizes: the one holding the lower engine sphere first).
+struct BondClusters {
+  std::vector<std::int32_t> cluster;  ///< per engine sphere: its cluster's number
+  std::vector<std::int64_t> sizes;    ///< spheres per cluster, in cluster order (descending)
+  /// Cluster c holds at least `share` of all spheres: a fragment, as opposed to debris.
+  bool is_fragment(std::int32_t c, double share) const {
+    return static_cast<double>(sizes[c]) >= share * static_cast<double>(cluster.size());
+  }
+  /// The clusters that are fragments.
+  std::int64_t count_with_share(double share) const;
+};
+BondClusters intact_bond_clusters(const DemSystem& system);
+
 }  // namespace demfem::dem

@@ -69,6 +69,11 @@ struct RecordState {
   /// their RMS z displacement, extrapolated by the shrinking of the spread from the window before (compression.cpp).
   double motion = 0;
   double stress_zz = 0;           ///< as in stress_strain.csv
+  std::int64_t bonds_broken = 0;
+  /// Clusters joined by intact bonds holding at least fragment_share of the spheres (intact_bond_clusters), and
+  /// the share of the spheres in the largest.
+  std::int64_t fragments = 0;
+  double largest_fragment_share = 0;
 };
 
 /// Displacement of one control point at one recorded strain.
@@ -100,6 +105,15 @@ struct ModulusMeasure {
   double strain_from = 0, strain_to = 0;
   bool from_held_records = false;  ///< the equilibrium states at the records, else the stress_strain.csv rows
   std::optional<double> value;     ///< Pa; empty until the run is finished past strain_to
+};
+
+/// How a run's sample failed (paper §4.4): the peak of the stress rows, the residual stress (their mean over the
+/// last tenth of the strain reached), the bonds broken by mode, and the fragments at the end (intact_bond_clusters).
+struct FailureSummary {
+  double peak_stress = 0, peak_strain = 0, residual_stress = 0, final_strain = 0;
+  std::int64_t bonds = 0, broken_tension = 0, broken_shear = 0;
+  std::int64_t fragments = 0;
+  double largest_fragment_share = 0;
 };
 
 class CompressionRun {
@@ -138,6 +152,7 @@ class CompressionRun {
   const std::vector<std::int32_t>& bottom_plate_spheres() const { return bottom_plate_spheres_; }
   const std::vector<std::int32_t>& top_plate_spheres() const { return top_plate_spheres_; }
   ModulusMeasure modulus() const;
+  FailureSummary failure() const;
   /// Summary for run.json (parameters, time step, modulus, quasi-static index, contact onset, counts, timing).
   nlohmann::json summary() const;
 
@@ -155,6 +170,8 @@ class CompressionRun {
   void record_state(double target, std::int64_t hold_steps, bool converged, double motion);
   /// Plate-force imbalance and kinetic over elastic energy now (RecordState).
   std::pair<double, double> equilibrium_measures() const;
+  /// The state for record strain `target` now, with the given hold (RecordState).
+  RecordState record_now(double target, std::int64_t hold_steps, bool converged, double motion) const;
   /// Mean of the two plates' loads over the loaded area, compression positive.
   double stress_zz() const;
   /// One check of a hold: widens the spheres' z range of the window; at the window's end returns the motion
@@ -189,6 +206,7 @@ class CompressionRun {
   std::vector<PairKey> contacts_seen_;  // every pair found in contact so far, sorted
   std::optional<ContactEvent> first_contact_, first_pore_closing_;
   std::int64_t pore_closing_contacts_ = 0;
+  std::vector<double> break_strains_;  // the strain at the end of the step each bond broke in (breaks.csv)
   bool finished_ = false;
   // Not part of the result: timing and progress.
   double wall_seconds_ = 0;

@@ -78,6 +78,9 @@ struct CompressionParams {
   double hold_transit_times = 20.0;
   /// A new contact closes a pore when the bond path between its spheres exceeds this x their distance.
   double pore_closing_ratio = 3.0;
+  /// A cluster of spheres joined by intact bonds is a fragment when it holds at least this share of all spheres
+  /// (smaller ones are debris); counted at every record (paper §4.4).
+  double fragment_share = 0.01;
 
   void validate() const;
 };

@@ -104,6 +104,21 @@ struct PropertiesSpec {
   double sphere_growth = 0;      // voxels added to each radius when voxelising (0 to 0.49)
 };
 
+/// [fracture] (issue 18, paper §4.4): the case is a DEM fracture run, not a DEM-FEM comparison. The DEM
+/// compresses the sample through [loading] strains (its frames) to the last one, continuously ([dem]
+/// record_hold = false); the peak is checked against the same run at half the loading rate and at half the
+/// time step. The paper's figures (`paper`, any names) are reported beside the run's.
+struct FractureSpec {
+  bool enabled = false;
+  bool convergence_check = true;
+  /// Largest relative change of the peak stress that halving the loading rate or the time step may make for
+  /// the peak to count as converged (judged; above it the run is not judged, exit 4).
+  double peak_tolerance = 0.05;
+  /// The loading is slowed by half while the peak still moves by more than peak_tolerance, at most this often.
+  int max_rate_halvings = 4;
+  std::map<std::string, double> paper;
+};
+
 struct Case {
   std::string name;
   std::string file;                    // the case file it came from
@@ -118,6 +133,7 @@ struct Case {
   SweepSpec sweep;
   CropsSpec crops;
   PropertiesSpec properties;
+  FractureSpec fracture;
 };
 
 /// Reads and checks the validation's tables of a case: unknown keys, wrong types, a missing image, a NaN or
