@@ -57,6 +57,9 @@ int main(int argc, char** argv) {
       const long steps = argc > 2 ? parse_steps(argv[2]) : 2000;
       demfem::dem::PeerSceneSpec spec = demfem::dem::peer_scene_spec(lattice, bonded);
       spec.hertz = scene == "sc-hertz";
+      // `peer-dt`: the peers' own 5e-6 s whatever the engine's estimate (bench/dem/stable_step.sh).
+      const bool peer_dt = argc > 3 && std::string(argv[3]) == "peer-dt";
+      if (peer_dt) spec.time_step = 5e-6, spec.time_step_beyond_estimate = true;
       demfem::dem::PeerScene peer = demfem::dem::make_peer_scene(spec);
       report(scene, *peer.system, steps, [&](long n) {
         for (long s = 0; s < n; ++s) peer.system->step();
@@ -70,7 +73,7 @@ int main(int argc, char** argv) {
       }
       // The peers' fixed step (dem-peer-scene.md) when the engine would refuse it: say so, the run used its own.
       constexpr double kPeerTimeStep = 5e-6;
-      if (lattice == demfem::dem::PeerLattice::kFaceCentredCubic && peer.system->stable_time_step() < kPeerTimeStep)
+      if (!peer_dt && lattice == demfem::dem::PeerLattice::kFaceCentredCubic && peer.system->stable_time_step() < kPeerTimeStep)
         std::printf("note: the peers' dt %.6g s exceeds the stable limit %.6g s; ran at the engine's own dt %.6g s\n",
                     kPeerTimeStep, peer.system->stable_time_step(), peer.system->time_step());
       return demfem::kExitOk;
@@ -86,7 +89,7 @@ int main(int argc, char** argv) {
                   run.system().counts().bonds_broken);
       return demfem::kExitOk;
     }
-    std::fprintf(stderr, "usage: dem_bench sc|sc-hertz|fcc|fcc-bonded [steps] | dem_bench bonded SPHERES.csv [steps]\n");
+    std::fprintf(stderr, "usage: dem_bench sc|sc-hertz|fcc|fcc-bonded [steps [peer-dt]] | dem_bench bonded SPHERES.csv [steps]\n");
     return demfem::kExitBadInput;
   });
 }

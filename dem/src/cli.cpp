@@ -61,7 +61,12 @@ int run_dem(const DemOptions& o) {
   CompressionRun run(request);
   if (!o.restart.empty()) run.restore(o.restart);
   const std::string checkpoint = o.out + "/checkpoint.bin";
-  while (!run.run(o.checkpoint_every > 0 ? o.checkpoint_every : -1)) run.save_checkpoint(checkpoint);
+  try {
+    while (!run.run(o.checkpoint_every > 0 ? o.checkpoint_every : -1)) run.save_checkpoint(checkpoint);
+  } catch (const RunError&) {
+    run.discard_new_frames();  // a blow-up: no frame of it is left to read as a result
+    throw;
+  }
   if (o.checkpoint_every > 0) run.save_checkpoint(checkpoint);
   run.write_outputs();
   const auto summary = run.summary();

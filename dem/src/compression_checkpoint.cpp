@@ -123,6 +123,7 @@ void CompressionRun::restore(const std::string& path) {
       binary::read_value(in, label);
       frames_.emplace_back(label, binary::read_string(in));
     }
+    frames_before_this_run_ = frames_.size();
     binary::read_value(in, next_record_);
     binary::read_vector(in, record_states_);
     std::uint8_t holding = 0;

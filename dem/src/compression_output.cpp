@@ -83,6 +83,14 @@ void CompressionRun::write_frame(double strain_label) {
   frames_.emplace_back(strain_label, name);
 }
 
+void CompressionRun::discard_new_frames() {
+  std::error_code ignored;  // a frame that was never written, or a folder that holds other files, stays
+  for (std::size_t k = frames_before_this_run_; k < frames_.size(); ++k)
+    std::filesystem::remove(request_.out_dir + "/" + frames_[k].second, ignored);
+  frames_.resize(frames_before_this_run_);
+  if (frames_.empty()) std::filesystem::remove(request_.out_dir + "/frames", ignored);  // removes only an empty one
+}
+
 ModulusMeasure CompressionRun::modulus() const {
   const CompressionParams& loading = request_.params.compression;
   ModulusMeasure m;

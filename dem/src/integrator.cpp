@@ -98,7 +98,7 @@ void DemSystem::initialize() {
   if (!std::isfinite(stable_dt_) && params_.time_step == 0.0)
     throw InputError("every sphere moves prescribed: give time_step, there is no stable limit to derive it from");
   if (params_.time_step > 0.0) {
-    if (params_.time_step > stable_dt_)
+    if (params_.time_step > stable_dt_ && !params_.time_step_beyond_estimate)
       throw InputError(
           fmt::format("time_step {:.6g} exceeds the stable limit {:.6g} (stiffest contact, lightest sphere, "
                       "damping correction)",

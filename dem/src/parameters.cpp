@@ -45,6 +45,16 @@ Key number_key(const std::string& name, std::function<std::vector<double*>(DemPa
           }};
 }
 
+Key bool_key(const std::string& name, std::function<bool&(DemParameters&)> field) {
+  return {name,
+          [name, field](DemParameters& p, const toml::node& node) {
+            const auto v = node.value_exact<bool>();
+            if (!v) throw InputError(fmt::format("dem parameter {} must be true or false", name));
+            field(p) = *v;
+          },
+          [field](const DemParameters& p) { return Json(field(const_cast<DemParameters&>(p))); }};
+}
+
 /// A string key with a fixed set of choices mapped onto an enum.
 template <class Enum>
 Key choice_key(const std::string& name, std::vector<std::pair<std::string, Enum>> choices,
@@ -151,6 +161,8 @@ const std::vector<Key>& keys() {
     k.push_back(number_key("time_step", one([](DemParameters& p) -> double& { return p.engine.time_step; })));
     k.push_back(
         number_key("time_step_safety", one([](DemParameters& p) -> double& { return p.engine.time_step_safety; })));
+    k.push_back(bool_key("time_step_beyond_estimate",
+                         [](DemParameters& p) -> bool& { return p.engine.time_step_beyond_estimate; }));
     k.push_back(number_key("skin", one([](DemParameters& p) -> double& { return p.engine.skin; })));
     // Compression driver.
     k.push_back(choice_key<LateralBoundary>(
@@ -179,13 +191,7 @@ const std::vector<Key>& keys() {
                    p.compression.stress_rows = static_cast<int>(*v);
                  },
                  [](const DemParameters& p) { return Json(p.compression.stress_rows); }});
-    k.push_back({"record_hold",
-                 [](DemParameters& p, const toml::node& node) {
-                   const auto v = node.value_exact<bool>();
-                   if (!v) throw InputError("dem parameter record_hold must be true or false");
-                   p.compression.record_hold = *v;
-                 },
-                 [](const DemParameters& p) { return Json(p.compression.record_hold); }});
+    k.push_back(bool_key("record_hold", [](DemParameters& p) -> bool& { return p.compression.record_hold; }));
     k.push_back(number_key("hold_tolerance", one([](DemParameters& p) -> double& { return p.compression.hold_tolerance; })));
     k.push_back(number_key("hold_transit_times",
                            one([](DemParameters& p) -> double& { return p.compression.hold_transit_times; })));
@@ -223,7 +229,12 @@ void EngineParams::validate() const {
   if (local_damping >= 1.0) throw InputError("local_damping must be below 1");
   require_non_negative("time_step", time_step);
   require_positive("time_step_safety", time_step_safety);
-  if (time_step_safety > 1.0) throw InputError("time_step_safety must not exceed 1");
+  if (time_step_safety > (time_step_beyond_estimate ? kMaxStepBeyondEstimate : 1.0))
+    throw InputError(time_step_beyond_estimate
+                         ? fmt::format("time_step_safety must not exceed {} even with time_step_beyond_estimate",
+                                       kMaxStepBeyondEstimate)
+                         : "time_step_safety must not exceed 1 (time_step_beyond_estimate = true lets a stability "
+                           "study go past the stable estimate)");
   require_non_negative("skin", skin);
 }
 

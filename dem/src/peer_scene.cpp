@@ -12,9 +12,11 @@ PeerSceneSpec peer_scene_spec(PeerLattice lattice, bool bonded) {
   spec.bonded = bonded;
   if (lattice == PeerLattice::kFaceCentredCubic) {
     spec.cells_x = 22, spec.cells_y = 22, spec.cells_z = 21;
-    // The peers' 5e-6 s exceeds the damped rotational limit of FCC (12 tangential dashpots on
-    // I = 0.4 m R^2: about 2.7e-6 s); the peers survive only because slip caps their dashpots. Our engine
-    // refuses that step, so FCC runs at its own stable step; it is a throughput scene, not a force check.
+    // The peers' 5e-6 s is 1.9x the engine's estimate for FCC (12 tangential dashpots on I = 0.4 m R^2: 2.66e-6
+    // s). The estimate is conservative: at 5e-6 s (dem_bench fcc N peer-dt, beyond the estimate) the scene ran
+    // 20,000 steps without blowing up, as the peers do; the bonded FCC blew up at step 116. The engine keeps its
+    // estimate (a uniform factor is not safe, see bench/dem/stable_step.sh), so FCC runs at its own step; it
+    // is a throughput scene, not a force check.
     spec.time_step = 0.0;
   }
   // Bonded, every neighbour holds a bond plus its linear group (twice the contact's stiffness) and the bond's
@@ -61,6 +63,7 @@ PeerScene make_peer_scene(const PeerSceneSpec& spec) {
   params.stiffness_length = StiffnessLength::kRadiusSum;
   params.density = 2700;
   params.time_step = spec.time_step;
+  params.time_step_beyond_estimate = spec.time_step_beyond_estimate;
   params.skin = spec.skin;
   // Bonded: params.bond and params.bonded_linear keep their Table 1 defaults. Table 1's bond gap (0.1) is in
   // voxels, i.e. 0.1 x the smallest radius of a sphere model; here the same 0.1 R bonds every lattice

@@ -89,6 +89,24 @@ TEST_F(DemInputs, CommandRejectsNanParameterUnknownKeyAndOverlappingWalls) {
   EXPECT_NE(message.find("--threads"), std::string::npos) << message;
 }
 
+TEST_F(DemInputs, UnstableTimeStepIsRefusedOrStoppedWithNothingLeftThatReadsAsAResult) {
+  // Above the stable estimate the step is refused (exit 2); a stability study may go past it
+  // (time_step_beyond_estimate), and a step far beyond it blows up: exit 3, one line naming the blow-up, and no
+  // frame, CSV or run.json left in the output folder (issue 18).
+  const std::string spheres = write("spheres.csv", kTwoSpheres) + " --network " + write("network.csv", kTwoSpheresNetwork);
+  std::string message;
+  EXPECT_EQ(demfem_dem(spheres + " --strain-to 0.01 --set time_step_safety=1.5", message), kExitBadInput);
+  EXPECT_NE(message.find("time_step_safety must not exceed 1"), std::string::npos) << message;
+  EXPECT_EQ(demfem_dem(spheres + " --strain-to 0.01 --set time_step_beyond_estimate=true --set time_step_safety=11", message),
+            kExitBadInput);
+  EXPECT_NE(message.find("must not exceed 10"), std::string::npos) << message;
+  EXPECT_EQ(demfem_dem(spheres + " --strain-to 0.01 --set time_step_beyond_estimate=true --set time_step_safety=9", message),
+            kExitRunFailed);
+  EXPECT_NE(message.find("blow-up at step"), std::string::npos) << message;
+  EXPECT_EQ(message.find('\n'), message.size() - 1) << "one line: " << message;
+  EXPECT_TRUE(!fs::exists(dir_ / "out") || fs::is_empty(dir_ / "out"));
+}
+
 TEST_F(DemInputs, CommandRunsAndWritesEveryOutput) {
   const std::string spheres = write("spheres.csv", kTwoSpheres) + " --network " + write("network.csv", kTwoSpheresNetwork);
   const std::string points = write("points.csv", "x,y,z\n0.5,0.5,1.7\n");

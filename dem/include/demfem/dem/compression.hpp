@@ -132,6 +132,9 @@ class CompressionRun {
 
   /// stress_strain.csv, points.csv, breaks.csv, run.json and dem.pvd in out_dir.
   void write_outputs() const;
+  /// Removes the frames this run wrote since it was built or restored: a run that failed (a blow-up) leaves no
+  /// frame that reads as a result.
+  void discard_new_frames();
 
   const DemSystem& system() const { return *system_; }
   DemSystem& system() { return *system_; }
@@ -197,6 +200,7 @@ class CompressionRun {
   std::vector<StressStrainRow> rows_;
   std::vector<PointRecord> point_records_;
   std::vector<std::pair<double, std::string>> frames_;
+  std::size_t frames_before_this_run_ = 0;  // frames_ restored from a checkpoint (not saved)
   std::uint64_t next_record_ = 0;
   std::vector<RecordState> record_states_;
   bool holding_ = false;           // the plate stands at record_strains_[next_record_]

@@ -45,6 +45,10 @@ struct EngineParams {
   StiffnessLength stiffness_length = StiffnessLength::kCreationDistance;
   double time_step = 0.0;  ///< 0: safety * stable limit; otherwise refused above the limit
   double time_step_safety = 0.8;
+  /// For stability studies (issue 18): time_step may exceed the stable estimate and time_step_safety may reach
+  /// kMaxStepBeyondEstimate; a run that goes unstable is stopped by the integrator's blow-up checks (RunError).
+  bool time_step_beyond_estimate = false;
+  static constexpr double kMaxStepBeyondEstimate = 10.0;
   double skin = 0.0;  ///< neighbour skin; 0: 0.2 x mean radius
 
   void validate() const;

@@ -20,6 +20,7 @@ struct PeerSceneSpec {
   double spacing_factor = 0.999;  ///< nearest-neighbour distance / 2R
   double platen_speed = 0.05;
   double time_step = 5e-6;  ///< 0: the engine's automatic step
+  bool time_step_beyond_estimate = false;  ///< EngineParams::time_step_beyond_estimate (stability studies)
   double skin = 2e-4;
   /// Parallel bonds (Table 1 defaults) on every initial lattice contact, the scene Yade's CohFrict runs in
   /// bench/dem/yade_bonded_fcc.py; false: the peers' unbonded contact law.
