@@ -329,6 +329,10 @@ TEST(Validate, FractureReportsItsPeakBreaksFragmentsAndConvergence) {
   EXPECT_EQ(fracture["bonds_broken_tension"].get<long>(), tension);
   EXPECT_GT(breaks.size(), fracture["bonds"].get<std::size_t>() / 4) << "the quick case should fall apart";
   EXPECT_LT(fracture["peak_stress"].get<double>(), 5e4) << "weaker than the paper's bonds allow (see the case file)";
+  // The regression of the quick peak: 2,318 Pa at strain 0.0065 measured in session 13 (200 transit times; the
+  // run is the same on any thread count). A change of the bond law, the damping or the integrator that moves it
+  // by more than 10 % has to say why here.
+  EXPECT_NEAR(fracture["peak_stress"].get<double>(), 2318.0, 232.0);
 
   // Clusters of intact bonds only split: the largest never grows, and the frames are those of [loading].
   double largest = 1.0;
