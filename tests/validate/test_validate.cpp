@@ -376,6 +376,17 @@ TEST(Validate, FractureReportsItsPeakBreaksFragmentsAndConvergence) {
   const Result held = run(bad.string() + " --out " + (dir / "bad").string());
   EXPECT_EQ(held.status, 2) << held.output;
   EXPECT_NE(held.output.find("record_hold = false"), std::string::npos) << held.output;
+  // A case without `name` is named by its file (not by the resolved copy the run reads); without the convergence
+  // check the run is not judged and exits 0.
+  const fs::path nameless = dir / "nameless_fracture.toml";
+  std::ofstream(nameless) << "[geometry]\nsource = \"generator\"\nlattice = \"bcc\"\nsize = 30\n[spheres]\neps = 1.0\n"
+                             "r_max = 3.5\nr_min = 1.0\n[dem]\nrecord_hold = false\n[loading]\nstrains = [0.0, 0.01]\n"
+                             "[fracture]\nconvergence_check = false\n";
+  const Result unchecked = run(nameless.string() + " --out " + (dir / "nameless").string());
+  EXPECT_EQ(unchecked.status, 0) << unchecked.output;
+  const auto unchecked_summary = demfem::read_json((dir / "nameless" / "summary.json").string());
+  EXPECT_EQ(unchecked_summary["case"], "nameless_fracture");
+  EXPECT_TRUE(unchecked_summary["pass"].is_null());
   const Result sweep = run("bcc_fracture --sweep --out " + (dir / "bad").string());
   EXPECT_EQ(sweep.status, 2) << sweep.output;
   EXPECT_NE(sweep.output.find("runs the DEM alone"), std::string::npos) << sweep.output;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 
@@ -97,6 +98,8 @@ RunCase resolve_case(const ValidateOptions& options) {
     const CaseDocument document(resolved_path);
     RunCase c;
     static_cast<Case&>(c) = load_case(document);
+    // Without a `name`, a case is named by its file: the user's, not the resolved copy read here.
+    if (!document.root().contains("name")) c.name = std::filesystem::path(options.case_path).stem().string();
     c.resolved_path = resolved_path;
     refuse_keys_the_loading_sets(document);
     dem::read_dem_table(c.dem, document);
