@@ -56,6 +56,12 @@ int main(int argc, char** argv) {
     bool crops = false;
     app.add_flag("--crops", crops, "the case on seeded random cubes of its image ([crops] count, size, seed) -> crops.csv, crops.json")
         ->excludes("--sweep");
+    bool stability = false;
+    app.add_flag("--stability", stability,
+                 "where each method fails: the DEM's time step, loading rate, damping and eps, the FEM's element quality, "
+                 "degree and self-contact ([stability]) -> stability.csv, stability.json, stability.png")
+        ->excludes("--sweep")
+        ->excludes("--crops");
     app.add_flag("--split", options.split,
                  "also solve the FEM on the union of the DEM's spheres when the case passes (it always runs when it does not)");
     app.add_option("--set", options.overrides, "override a case value, e.g. --set spheres.eps=0.5 --set fem.degree=1");
@@ -78,9 +84,10 @@ int main(int argc, char** argv) {
     int status = kExitOk;
     for (const std::string& name : todo) {
       options.case_path = case_file(cases_dir, name);
-      options.out_dir = out.empty() ? "results/" + fs::path(options.case_path).stem().string() + (sweep ? "-sweep" : crops ? "-crops" : "") : out;
+      options.out_dir = out.empty() ? "results/" + fs::path(options.case_path).stem().string() + (sweep ? "-sweep" : crops ? "-crops" : stability ? "-stability" : "") : out;
       status = std::max(status, sweep   ? validation::validate_sweep(options)
                                 : crops ? validation::validate_crops(options)
+                                : stability ? validation::validate_stability(options)
                                         : validation::validate_case(options));
     }
     return status;

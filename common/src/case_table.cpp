@@ -82,10 +82,10 @@ CaseDocument::CaseDocument(const std::string& path) : path_(path) {
   } catch (const toml::parse_error& e) {
     throw InputError(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
   }
-  static constexpr std::array<const char*, 17> kEntries = {"name",    "description", "geometry", "spheres", "points",
+  static constexpr std::array<const char*, 18> kEntries = {"name",    "description", "geometry", "spheres", "points",
                                                            "loading", "tolerances",  "section",  "reference_check",
                                                            "sweep",   "crops",       "quick",    "dem",     "fem",
-                                                           "mesh",    "properties",  "fracture"};
+                                                           "mesh",    "properties",  "fracture", "stability"};
   for (const auto& [key, node] : root_)
     if (std::none_of(kEntries.begin(), kEntries.end(), [&](const char* k) { return key.str() == k; }))
       throw InputError(fmt::format("{}: unknown table or key [{}] (a case file holds {})", path, key.str(),

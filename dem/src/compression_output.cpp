@@ -114,6 +114,19 @@ ModulusMeasure CompressionRun::modulus() const {
   return m;
 }
 
+nlohmann::json to_json(const FailureSummary& f) {
+  return {{"peak_stress", f.peak_stress},
+          {"peak_strain", f.peak_strain},
+          {"residual_stress", f.residual_stress},
+          {"final_strain", f.final_strain},
+          {"bonds", f.bonds},
+          {"bonds_broken", f.broken_tension + f.broken_shear},
+          {"bonds_broken_tension", f.broken_tension},
+          {"bonds_broken_shear", f.broken_shear},
+          {"fragments", f.fragments},
+          {"largest_fragment_share", f.largest_fragment_share}};
+}
+
 FailureSummary CompressionRun::failure() const {
   FailureSummary f;
   f.final_strain = strain();
@@ -149,6 +162,7 @@ nlohmann::json CompressionRun::summary() const {
   j["sample_height"] = height_;
   j["loaded_area"] = area_;
   j["spheres_off_the_load_path"] = spheres_off_load_path_;
+  j["bonds_span_plates"] = bonds_span_plates_;
   j["transit_time"] = transit_time_;
   j["loading_velocity"] = loading_velocity_;
   j["ramp_time"] = ramp_time_;
@@ -201,15 +215,9 @@ nlohmann::json CompressionRun::summary() const {
   j["pore_closing_contacts"] = pore_closing_contacts_;
   j["breaks"] = s.breaks().size();
   const FailureSummary f = failure();
-  j["failure"] = {{"peak_stress", f.peak_stress},
-                  {"peak_strain", f.peak_strain},
-                  {"residual_stress", f.residual_stress},
-                  {"residual_stress_window", "mean of the stress rows over the last tenth of the strain reached"},
-                  {"bonds_broken_tension", f.broken_tension},
-                  {"bonds_broken_shear", f.broken_shear},
-                  {"fragments", f.fragments},
-                  {"fragment_share", request_.params.compression.fragment_share},
-                  {"largest_fragment_share", f.largest_fragment_share}};
+  j["failure"] = to_json(f);
+  j["failure"]["residual_stress_window"] = "mean of the stress rows over the last tenth of the strain reached";
+  j["failure"]["fragment_share"] = request_.params.compression.fragment_share;
   j["wall_s"] = wall_seconds_;
   if (!restarted_from_.empty()) j["restarted_from"] = restarted_from_;
   return j;

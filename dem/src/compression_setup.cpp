@@ -235,11 +235,6 @@ double CompressionRun::plate_reach() const { return request_.params.engine.conta
 // stray row of a sphere CSV, a loose grain) neither widen the area nor dilute the stress; with periodic sides
 // the cell's area. A model with no such path does not connect the plates.
 void CompressionRun::set_loaded_area(double bottom, double top) {
-  const Periodicity& periodic = system_->periodicity();
-  if (periodic.periodic[0]) {
-    area_ = periodic.length[0] * periodic.length[1];
-    return;
-  }
   std::vector<std::uint8_t> plate(request_.spheres.size(), 0);
   for (const std::int32_t k : bottom_plate_spheres_) plate[static_cast<std::size_t>(k)] |= 1;
   for (const std::int32_t k : top_plate_spheres_) plate[static_cast<std::size_t>(k)] |= 2;
@@ -248,6 +243,14 @@ void CompressionRun::set_loaded_area(double bottom, double top) {
     return static_cast<std::uint8_t>(plate[k] | (s.z - s.r - bottom <= plate_reach() ? 1 : 0) |
                                      (top - (s.z + s.r) <= plate_reach() ? 2 : 0));
   };
+  // Whether the bonds alone tie the plates together (the stability map's limit of the sphere model's eps).
+  const std::vector<std::uint8_t> bonded_path = on_load_path(request_.spheres.size(), system_->bonds(), {}, touches);
+  bonds_span_plates_ = std::any_of(bonded_path.begin(), bonded_path.end(), [](std::uint8_t on) { return on != 0; });
+  const Periodicity& periodic = system_->periodicity();
+  if (periodic.periodic[0]) {
+    area_ = periodic.length[0] * periodic.length[1];
+    return;
+  }
   const std::vector<std::uint8_t> on_path =
       on_load_path(request_.spheres.size(), system_->bonds(), system_->contacts(), touches);
   std::vector<Sphere> loaded;

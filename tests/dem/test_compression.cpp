@@ -153,6 +153,18 @@ TEST(DemCompression, SpheresOffTheBondedLoadPathNeitherWidenTheAreaNorCarryLoad)
   EXPECT_THROW(CompressionRun{stray}, InputError);
 }
 
+TEST(DemCompression, ABlockCutAcrossItsBondsDoesNotSpanThePlatesWithBonds) {
+  // The stability map's limit of eps: the run reports whether a path of initial bonds joins the plates.
+  const CompressionRequest whole = block_request(cubic_block(3, 3, 6), 0.01);
+  EXPECT_TRUE(CompressionRun(whole).summary()["bonds_span_plates"].get<bool>());
+  CompressionRequest cut = whole;
+  for (Sphere& s : cut.spheres)
+    if (s.z > 3) s.z += 0.15;  // a gap above bond_gap (0.1) between the upper and lower three layers, within the neighbour skin
+  const CompressionRun run(cut);
+  EXPECT_FALSE(run.summary()["bonds_span_plates"].get<bool>());
+  EXPECT_EQ(run.summary()["spheres_off_the_load_path"], 0);  // neighbours still join them: it is a sample, without a bonded path
+}
+
 TEST(DemCompression, ARefusedRestartLeavesNoOutput) {
   CompressionRequest request = block_request(cubic_block(3, 3, 6), 0.01);
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "demfem_refused_restart";

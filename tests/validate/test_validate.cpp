@@ -523,3 +523,101 @@ TEST(Validate, CropsReportTheDistributionOverSeededCubesOfTheImage) {
   while (std::getline(csv, line)) rel_rows += line.find(",rel_rms_uz,") != std::string::npos;
   EXPECT_EQ(rel_rows, 2);
 }
+
+namespace {
+
+/// stability.csv as rows of named cells (its text cells are quoted and may hold commas).
+std::vector<std::map<std::string, std::string>> read_quoted_csv(const fs::path& file) {
+  std::ifstream in(file);
+  const auto split = [](const std::string& line) {
+    std::vector<std::string> cells(1);
+    bool quoted = false;
+    for (char ch : line) {
+      if (ch == '"') quoted = !quoted;
+      else if (ch == ',' && !quoted) cells.emplace_back();
+      else cells.back() += ch;
+    }
+    return cells;
+  };
+  std::string line;
+  std::getline(in, line);
+  const std::vector<std::string> header = split(line);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> cells = split(line);
+    EXPECT_EQ(cells.size(), header.size()) << line;
+    std::map<std::string, std::string> row;
+    for (std::size_t k = 0; k < std::min(cells.size(), header.size()); ++k) row[header[k]] = cells[k];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST(Validate, StabilityMapFindsWhereEachMethodFails) {
+  // The quick FCC's map with the default knobs. Each failure mode is detected: the DEM blows up past some multiple of
+  // its stable estimate (never above 1: the estimate is conservative), loads too fast to stay within the numerical
+  // tolerance of the slowest run (or so fast that the driver refuses), loses the plates at a large eps; the FEM's P1
+  // is too stiff on the case's mesh, and its solid penetrates itself near the strain the T-S gap closes.
+  const fs::path dir = scratch("stability");
+  const Result r = run("fcc --quick --stability --out " + dir.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "stability.png"));
+  const auto summary = demfem::read_json((dir / "stability.json").string());
+  EXPECT_TRUE(summary["case_settings_safe"].get<bool>());
+  const double limit = summary["numerical_tolerance"].get<double>();
+  EXPECT_NEAR(limit, 0.015, 1e-12);  // a tenth of the quick case's tolerance
+  std::map<std::string, std::vector<std::map<std::string, std::string>>> by_knob;
+  for (const auto& row : read_quoted_csv(dir / "stability.csv")) by_knob[row.at("knob")].push_back(row);
+  for (const char* knob : {"time_step_factor", "loading_transit_times", "damping_ratio", "eps", "min_dihedral_deg", "degree", "strain"})
+    EXPECT_FALSE(by_knob[knob].empty()) << knob;
+  // Every judged row is safe exactly when it ran, its records were at rest and its error is within the knob's limit.
+  for (const auto& [knob, rows] : by_knob)
+    for (const auto& row : rows) {
+      if (row.at("rel_rms_uz").empty() || row.at("limit").empty() || row.at("reference") == "true") continue;
+      const bool within = std::stod(row.at("rel_rms_uz")) <= std::stod(row.at("limit"));
+      const bool rested = row.at("records_not_at_rest").empty() || row.at("records_not_at_rest") == "0";
+      EXPECT_EQ(row.at("status") == "safe", within && rested && row.at("reason").empty()) << knob << " " << row.at("setting");
+    }
+  // The summary's first failing value is the first failing row of each knob, and the safe values are the ones before it.
+  for (const auto& knob : summary["knobs"]) {
+    const auto& rows = by_knob[knob["knob"].get<std::string>()];
+    const auto first = std::find_if(rows.begin(), rows.end(), [](const auto& row) { return row.at("status") == "fails"; });
+    EXPECT_EQ(knob["safe_values"].size(), std::size_t(first - rows.begin())) << knob["knob"];
+    if (first == rows.end()) {
+      EXPECT_TRUE(knob["first_failing"].is_null());
+    } else {
+      EXPECT_EQ(knob["first_failing"]["setting"].get<std::string>(), first->at("setting"));
+    }
+  }
+  const auto first_failing = [&](const std::string& knob) {
+    for (const auto& k : summary["knobs"])
+      if (k["knob"] == knob) return k["first_failing"];
+    return nlohmann::json();
+  };
+  const auto time_step = first_failing("time_step_factor");
+  ASSERT_FALSE(time_step.is_null());
+  EXPECT_NE(time_step["reason"].get<std::string>().find("blow-up"), std::string::npos);
+  EXPECT_GT(time_step["value"].get<double>(), 1.0);
+  EXPECT_EQ(by_knob["time_step_factor"].back().at("status"), "fails");  // the sweep stops at the blow-up
+  const auto rate = first_failing("loading_transit_times");
+  ASSERT_FALSE(rate.is_null());
+  EXPECT_LT(rate["value"].get<double>(), 10.0);  // the case's own rate is safe
+  EXPECT_NE(by_knob["loading_transit_times"].back().at("reason").find("refused"), std::string::npos);
+  const auto eps = first_failing("eps");
+  ASSERT_FALSE(eps.is_null());
+  EXPECT_NE(eps["reason"].get<std::string>().find("loaded faces"), std::string::npos);
+  EXPECT_EQ(first_failing("degree")["setting"], "P1");
+  const auto contact = first_failing("strain");
+  ASSERT_FALSE(contact.is_null());
+  EXPECT_GT(contact["value"].get<double>(), 0.08);  // T meets S: the rigid-sphere estimate 0.078, the FEM's spheres deform
+  EXPECT_LT(contact["value"].get<double>(), 0.12);
+  // Bad knobs are refused before any model runs, naming the key.
+  const Result bad = run("fcc --quick --stability --out " + (dir / "bad").string() + " --set 'stability.time_step_factors=[20]'");
+  EXPECT_EQ(bad.status, 2) << bad.output;
+  EXPECT_NE(bad.output.find("stability.time_step_factors"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(dir / "bad" / "stability.csv"));
+  const Result fracture = run("bcc_fracture --stability --out " + (dir / "fracture").string());
+  EXPECT_EQ(fracture.status, 2) << fracture.output;
+}

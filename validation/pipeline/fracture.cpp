@@ -26,19 +26,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json failure_json(const dem::FailureSummary& f) {
-  return {{"peak_stress", f.peak_stress},
-          {"peak_strain", f.peak_strain},
-          {"residual_stress", f.residual_stress},
-          {"final_strain", f.final_strain},
-          {"bonds", f.bonds},
-          {"bonds_broken", f.broken_tension + f.broken_shear},
-          {"bonds_broken_tension", f.broken_tension},
-          {"bonds_broken_shear", f.broken_shear},
-          {"fragments", f.fragments},
-          {"largest_fragment_share", f.largest_fragment_share}};
-}
-
 /// One run of the convergence check: the case's DEM with the loading slowed or the time step cut.
 struct FractureRun {
   std::string name;
@@ -139,7 +126,7 @@ int validate_fracture(const ValidateOptions& options, const RunCase& c, double t
       csv << fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", r.name, r.loading_transit_times, r.time_step, r.dem.steps, r.dem.dem_s,
                          f.peak_stress, f.peak_strain, f.residual_stress, f.broken_tension + f.broken_shear, f.fragments,
                          k == reported);
-      nlohmann::json j = failure_json(f);
+      nlohmann::json j = dem::to_json(f);
       j["run"] = r.name, j["loading_transit_times"] = r.loading_transit_times, j["time_step"] = r.time_step;
       j["steps"] = r.dem.steps, j["wall_s"] = r.dem.dem_s;
       list.push_back(j);
@@ -179,7 +166,7 @@ int validate_fracture(const ValidateOptions& options, const RunCase& c, double t
                                          c.fracture.peak_tolerance);
   summary["quick"] = options.quick;
   const dem::FailureSummary& base = dem.failure;
-  summary["fracture"] = failure_json(base);
+  summary["fracture"] = dem::to_json(base);
   summary["fracture"]["frames"] = frames;
   summary["fracture"]["fragment_share"] = c.dem.compression.fragment_share;
   summary["paper"] = c.fracture.paper;

@@ -35,4 +35,9 @@ int validate_sweep(const ValidateOptions& options);
 /// largest status of the crops that ran (0, 1 or 4).
 int validate_crops(const ValidateOptions& options);
 
+/// `validate CASE --stability` (stability.cpp): the case's [stability] knobs from their safe ends towards failure;
+/// writes stability.csv, stability.json and stability.png. Returns kExitOk when every setting of the case itself
+/// lies in its knob's safe range, else kExitOutsideTolerance. Collective (the FEM), the DEM on rank 0.
+int validate_stability(const ValidateOptions& options);
+
 }  // namespace demfem::validation

@@ -207,7 +207,7 @@ DemModelRun run_dem_model(const RunCase& c, const meshing::SphereModelParams& pa
   outcome.model = spheres.spheres;
   outcome.volume_loss = spheres.volume_loss.value;
   outcome.sphere_stats = meshing::sphere_stats_json(sample.solid, params, kFidelity, spheres);
-  std::cout << fmt::format("spheres: {} from {} solid voxels (eps {}, volume loss {:.4f})\n", spheres.spheres.size(),
+  std::cout << fmt::format("spheres: {} from {} solid voxels (eps {:g}, volume loss {:.4f})\n", spheres.spheres.size(),
                            sample.solid.count_solid(), params.eps, spheres.volume_loss.value);
 
   t = wall_seconds();

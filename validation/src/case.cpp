@@ -231,6 +231,34 @@ FractureSpec read_fracture(const toml::table* table) {
   return spec;
 }
 
+StabilitySpec read_stability(const toml::table* table) {
+  StabilitySpec spec;
+  if (!table) return spec;
+  spec.from_table = true;
+  TableReader r(*table, "stability");
+  spec.strain_to = r.number("strain_to", spec.strain_to);
+  if (!(spec.strain_to > 0 && spec.strain_to < 1)) throw InputError("stability.strain_to must lie in (0, 1)");
+  const auto list = [&](const char* key, std::vector<double>& values, double least, bool least_included) {
+    if (!r.find(key)) return;
+    values = r.numbers(key);
+    if (values.empty()) throw InputError(fmt::format("{} is empty", r.name(key)));
+    for (double v : values)
+      if (least_included ? v < least : v <= least)
+        throw InputError(fmt::format("{}: {} is {} {}", r.name(key), v, least_included ? "below" : "not above", least));
+  };
+  list("time_step_factors", spec.time_step_factors, 0, false);
+  list("loading_transit_times", spec.loading_transit_times, 0, false);
+  list("damping_ratios", spec.damping_ratios, 0, true);
+  list("eps", spec.eps, 0, false);
+  list("radius_edge_ratios", spec.radius_edge_ratios, 2, true);
+  spec.fem_reference_scale = r.number("fem_reference_scale", spec.fem_reference_scale);
+  if (!(spec.fem_reference_scale > 0 && spec.fem_reference_scale < 1))
+    throw InputError("stability.fem_reference_scale must lie in (0, 1): the reference is finer than the case's mesh");
+  if (r.find("numerical_tolerance")) spec.numerical_tolerance = require_positive("stability.numerical_tolerance", r.number("numerical_tolerance", 0));
+  r.reject_unknown();
+  return spec;
+}
+
 LoadingSpec read_loading(const toml::table* table) {
   LoadingSpec l;
   for (int i = 0; i <= 20; ++i) l.strains.push_back(0.005 * i);
@@ -324,8 +352,9 @@ Case load_case(const CaseDocument& document) {
     c.crops = read_crops(r.table("crops"));
     c.properties = read_properties(r.table("properties"), c.loading);
     c.fracture = read_fracture(r.table("fracture"));
+    c.stability = read_stability(r.table("stability"));
     if (c.fracture.enabled)
-      for (const char* unused : {"fem", "mesh", "tolerances", "reference_check", "sweep", "crops", "properties", "section"})
+      for (const char* unused : {"fem", "mesh", "tolerances", "reference_check", "sweep", "crops", "properties", "section", "stability"})
         if (root.contains(unused))
           throw InputError(fmt::format("[{}] has no use in a fracture case (the DEM alone runs): remove it", unused));
     if (c.section.position >= 0 && dims[c.section.axis] > 0 && c.section.position > double(dims[c.section.axis]))

@@ -115,6 +115,8 @@ struct FailureSummary {
   std::int64_t fragments = 0;
   double largest_fragment_share = 0;
 };
+/// The summary as run.json and the fracture summary report it (the bonds broken in all and by mode).
+nlohmann::json to_json(const FailureSummary& f);
 
 class CompressionRun {
  public:
@@ -193,6 +195,7 @@ class CompressionRun {
   std::vector<double> record_strains_;
   double height_ = 0, area_ = 0, top_wall_start_ = 0;
   std::size_t spheres_off_load_path_ = 0;  ///< spheres of clusters that touch at most one plate
+  bool bonds_span_plates_ = false;         ///< a path of initial bonds joins the plates
   double loading_velocity_ = 0, ramp_time_ = 0, transit_time_ = 0;
   std::int64_t row_interval_ = 1;
   std::vector<Vec3> previous_displacements_, current_displacements_;  // per step, reused

@@ -119,6 +119,29 @@ struct FractureSpec {
   std::map<std::string, double> paper;
 };
 
+/// [stability] (issue 18): what `validate CASE --stability` sweeps to find where each method fails. Every DEM run
+/// compresses to strain_to (the case's strains up to it) at the case's loading velocity; each knob is swept from
+/// its safe end towards failure. Empty lists take defaults from the case's own settings (stability.cpp).
+struct StabilitySpec {
+  double strain_to = 0.02;
+  /// Time step as a multiple of the engine's stable estimate (dem.time_step_safety), beyond it allowed.
+  std::vector<double> time_step_factors{0.8, 1.2, 1.6, 2.0, 2.4, 2.8, 3.2, 4.0};
+  /// Loading over this many P-wave transit times to the case's last strain (dem.loading_transit_times).
+  std::vector<double> loading_transit_times;
+  /// Table 1's damping ratio beta of every linear contact and bond (normal and shear together).
+  std::vector<double> damping_ratios{0.7, 0.5, 0.3, 0.2, 0.1, 0.05, 0.02, 0.0};
+  std::vector<double> eps;  // the sphere model's relaxation, the case's r_max and r_min
+  /// Element quality: the case's mesh sizes at these CGAL cell radius-edge bounds, without the sliver
+  /// optimisers (perturb, exude), beside the case's own mesh.
+  std::vector<double> radius_edge_ratios{3.0, 6.0, 12.0};
+  /// The FEM reference: the case's mesh sizes times this, at degree 2.
+  double fem_reference_scale = 0.5;
+  /// The largest rel. RMS u_z a numerical knob may move the control points from its safe end (DEM) or the FEM
+  /// reference (FEM); negative: a tenth of tolerances.rel_rms_uz (0.01 without one).
+  double numerical_tolerance = -1;
+  bool from_table = false;
+};
+
 struct Case {
   std::string name;
   std::string file;                    // the case file it came from
@@ -134,6 +157,7 @@ struct Case {
   CropsSpec crops;
   PropertiesSpec properties;
   FractureSpec fracture;
+  StabilitySpec stability;
 };
 
 /// Reads and checks the validation's tables of a case: unknown keys, wrong types, a missing image, a NaN or
