@@ -359,6 +359,10 @@ TEST(Validate, FractureReportsItsPeakBreaksFragmentsAndConvergence) {
   for (const char* f : {"stress_strain.png", "fracture_frames.csv", "run.json", "dem/dem.pvd", "fracture_frames/strain_0.0120.png"})
     EXPECT_TRUE(fs::exists(dir / f)) << f;
   EXPECT_FALSE(fs::exists(dir / "convergence" / "rate_100" / "frames"));  // only the reported run keeps its frames
+  // The ParaView state names the reported run's frames by their absolute path.
+  std::ifstream state(dir / "fracture_state.py");
+  const std::string state_text((std::istreambuf_iterator<char>(state)), std::istreambuf_iterator<char>());
+  EXPECT_NE(state_text.find("DEM_PVD = \"" + fs::absolute(dir / "dem" / "dem.pvd").lexically_normal().string() + "\""), std::string::npos);
 
   // What a fracture case cannot use is refused before anything runs.
   const fs::path bad = dir / "bad.toml";

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 
 #include <fmt/format.h>
 #ifdef _OPENMP
@@ -52,6 +53,26 @@ void write_frames_csv(const std::string& dem_dir, const std::string& path) {
       out << fmt::format("{},{},{},{},{},{},{}\n", strain, row[k], frame.points[3 * k], frame.points[3 * k + 1],
                          frame.points[3 * k + 2], radius[k], fragment[k]);
   }
+}
+
+/// fracture_state.py: the ParaView state of scripts/paraview_fracture_state.py with the run's dem.pvd filled in.
+void write_paraview_state(const std::string& out) {
+  const std::string template_path = data_directory("scripts") + "/paraview_fracture_state.py";
+  std::ifstream in(template_path);
+  if (!in) throw RunError("cannot read " + template_path);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string literal;  // the path as the body of a Python string literal
+  for (char ch : fs::absolute(out + "/dem/dem.pvd").lexically_normal().string()) {
+    if (ch == '\\' || ch == '"') literal += '\\';
+    literal += ch;
+  }
+  const std::string marker = "@DEM_PVD@";
+  const std::size_t at = text.find(marker);
+  if (at == std::string::npos) throw RunError(template_path + " has no " + marker);
+  text.replace(at, marker.size(), literal);
+  const std::string path = out + "/fracture_state.py";
+  std::ofstream file(path);
+  if (!(file << text)) throw RunError("cannot write " + path);
 }
 
 double relative_change(double value, double reference) { return std::abs(value - reference) / std::abs(reference); }
@@ -142,6 +163,7 @@ int validate_fracture(const ValidateOptions& options, const RunCase& c, double t
       fs::remove(runs[k].dir + "/dem.pvd");
     }
   write_frames_csv(out + "/dem", out + "/fracture_frames.csv");
+  write_paraview_state(out);
 
   const FractureRun& chosen = runs[reported];
   const DemModelRun& dem = chosen.dem;
