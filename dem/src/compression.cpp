@@ -50,14 +50,27 @@ bool CompressionRun::run(std::int64_t max_steps) {
   }
   Wall& top = system_->walls()[top_wall_];
   const CompressionParams& loading = request_.params.compression;
-  const double dt = system_->time_step();
   // While the plate holds, the spheres' z range is widened every few steps, and at the end of every window of
   // half a transit time (at least four checks) the hold ends if the sample is at rest (CompressionParams).
   constexpr std::int64_t kHoldCheckSteps = 16;
-  const std::int64_t hold_window =
-      kHoldCheckSteps * std::max<std::int64_t>(4, std::llround(0.5 * transit_time_ / dt / kHoldCheckSteps));
-  const auto hold_limit = static_cast<std::int64_t>(std::ceil(loading.hold_transit_times * transit_time_ / dt));
+  // A hold and the loading may step differently (hold_dashpots): the windows follow the present step.
+  const auto hold_window = [&](double dt) {
+    return kHoldCheckSteps * std::max<std::int64_t>(4, std::llround(0.5 * transit_time_ / dt / kHoldCheckSteps));
+  };
+  const auto hold_limit = [&](double dt) {
+    return static_cast<std::int64_t>(std::ceil(loading.hold_transit_times * transit_time_ / dt));
+  };
+  // Without the dashpots (the default) a hold is dynamic relaxation by kinetic damping alone, at the longer stable
+  // step of an undamped sample: the dashpots vanish at rest, so they do not move the equilibrium recorded, but
+  // their correction of the step (sqrt(1 + zeta^2) - zeta) made Table 1's beta = 0.5 cost 1.7-2.9 times the steps
+  // of beta = 0 on the three cases (validate CASE --stability).
+  const auto hold_mode = [&](bool holding) {
+    if (loading.hold_dashpots) return;
+    system_->set_linear_dashpots(!holding);
+    system_->retime();
+  };
   for (std::int64_t done = 0; !finished_ && (max_steps < 0 || done < max_steps); ++done) {
+    const double dt = system_->time_step();
     const double t_mid = system_->time() + 0.5 * dt;
     double speed = holding_ ? 0.0 : loading_velocity_ * std::min(1.0, t_mid / ramp_time_);
     bool arriving = false;
@@ -77,6 +90,7 @@ bool CompressionRun::run(std::int64_t max_steps) {
       finished_ = strain() >= request_.target_strain;
     } else if (arriving) {
       holding_ = true;
+      hold_mode(true);
       hold_start_step_ = system_->step_count();
       hold_low_z_.clear();
       hold_kinetic_ = hold_previous_motion_ = 0.0;
@@ -94,7 +108,7 @@ bool CompressionRun::run(std::int64_t max_steps) {
         hold_kinetic_ = kinetic;
       }
       if (held % kHoldCheckSteps == 0) {
-        const double motion = hold_check(held % hold_window == 0);
+        const double motion = hold_check(held % hold_window(dt) == 0);
         if (motion >= 0) {
           // The motion still to come, if it keeps shrinking by the ratio q of the last two windows: a sum of
           // motion q^k, motion / (1 - q). Small motion in one window alone can be a slow mode creeping.
@@ -103,9 +117,10 @@ bool CompressionRun::run(std::int64_t max_steps) {
           hold_previous_motion_ = motion;
           const double tol = loading.hold_tolerance;
           const bool converged = remaining <= tol && equilibrium_measures().first <= tol;
-          if (converged || held >= hold_limit) {
+          if (converged || held >= hold_limit(dt)) {
             record_state(record_strains_[next_record_], held, converged, std::min(remaining, 1e300));
             holding_ = false;
+            hold_mode(false);
             finished_ = next_record_ >= record_strains_.size();
           }
         }

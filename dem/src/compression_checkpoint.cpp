@@ -129,6 +129,8 @@ void CompressionRun::restore(const std::string& path) {
     std::uint8_t holding = 0;
     binary::read_value(in, holding);
     holding_ = holding != 0;
+    // A hold relaxes without the dashpots; the checkpoint holds its time step.
+    if (holding_ && !request_.params.compression.hold_dashpots) system_->set_linear_dashpots(false);
     binary::read_value(in, hold_start_step_);
     binary::read_value(in, hold_kinetic_);
     binary::read_value(in, hold_previous_motion_);

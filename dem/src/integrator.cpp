@@ -110,6 +110,24 @@ void DemSystem::initialize() {
   initialized_ = true;
 }
 
+void DemSystem::set_linear_dashpots(bool on) {
+  if (on == linear_dashpots_) return;
+  LinearContactParams& bonded = params_.bonded_linear;
+  LinearContactParams& wall = params_.contact.of<LinearContactLaw>();
+  if (!on)
+    dashpot_ratios_ = {bonded.normal_damping_ratio, bonded.shear_damping_ratio, wall.normal_damping_ratio, wall.shear_damping_ratio};
+  bonded.normal_damping_ratio = on ? dashpot_ratios_[0] : 0.0;
+  bonded.shear_damping_ratio = on ? dashpot_ratios_[1] : 0.0;
+  wall.normal_damping_ratio = on ? dashpot_ratios_[2] : 0.0;
+  wall.shear_damping_ratio = on ? dashpot_ratios_[3] : 0.0;
+  linear_dashpots_ = on;
+}
+
+void DemSystem::retime() {
+  stable_dt_ = stable_limit();
+  if (params_.time_step == 0.0) dt_ = params_.time_step_safety * stable_dt_;
+}
+
 void DemSystem::step() {
   if (!initialized_) throw InputError("DemSystem::step called before initialize");
   Particles& p = particles_;

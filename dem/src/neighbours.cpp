@@ -200,7 +200,8 @@ void DemSystem::rebuild_neighbours() {
     }
   ++revision_;
   build_interaction_index();
-  if (initialized_) smallest_stable_dt_ = std::min(smallest_stable_dt_, stable_limit());
+  // The loading's step (the holds' own is derived again at each hold, retime).
+  if (initialized_ && linear_dashpots_) smallest_stable_dt_ = std::min(smallest_stable_dt_, stable_limit());
   reference_positions_ = particles_.position;
   reference_wall_points_.clear();
   for (const Wall& w : walls_) reference_wall_points_.push_back(w.point);

@@ -195,6 +195,7 @@ const std::vector<Key>& keys() {
     k.push_back(number_key("hold_tolerance", one([](DemParameters& p) -> double& { return p.compression.hold_tolerance; })));
     k.push_back(number_key("hold_transit_times",
                            one([](DemParameters& p) -> double& { return p.compression.hold_transit_times; })));
+    k.push_back(bool_key("hold_dashpots", [](DemParameters& p) -> bool& { return p.compression.hold_dashpots; }));
     k.push_back(number_key("pore_closing_ratio",
                            one([](DemParameters& p) -> double& { return p.compression.pore_closing_ratio; })));
     k.push_back(number_key("fragment_share",

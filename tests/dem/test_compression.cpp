@@ -458,6 +458,34 @@ std::vector<double> flatten(const CompressionRun& run) {
   return values;
 }
 
+TEST(DemCompression, HoldsWithoutDashpotsReachTheSameEquilibriumInFewerSteps) {
+  // A hold is dynamic relaxation: the dashpots vanish at rest, so relaxing without them (the default) records the
+  // equilibrium that relaxing with them does, at the longer stable step of an undamped sample; the loading between
+  // the holds keeps Table 1's dashpots and its damped step. Measured on this block: at hold_tolerance 1e-4 the
+  // damped holds take 160k steps, the undamped ones 7.7k, and both records lie within 0.2 % of those at 1e-5.
+  CompressionRequest request = block_request(cubic_block(4, 4, 8, 0.08), 0.01);
+  request.control_points = {{2, 2, 7}, {1, 3, 4}};
+  request.params.compression.hold_tolerance = 1e-4;
+  request.params.compression.hold_transit_times = 2000;
+  request.params.compression.hold_dashpots = true;
+  CompressionRun damped(request);
+  ASSERT_TRUE(damped.run());
+  request.params.compression.hold_dashpots = false;
+  CompressionRun relaxed(request);
+  ASSERT_TRUE(relaxed.run());
+  ASSERT_EQ(relaxed.point_records().size(), damped.point_records().size());
+  for (std::size_t k = 0; k < damped.point_records().size(); ++k) {
+    const double expected = damped.point_records()[k].displacement.z;
+    EXPECT_NEAR(relaxed.point_records()[k].displacement.z, expected, 0.01 * std::abs(expected)) << k;
+  }
+  for (const auto* run : {&damped, &relaxed})
+    for (const RecordState& r : run->record_states()) EXPECT_TRUE(r.converged) << r.strain;
+  EXPECT_LT(3 * relaxed.system().step_count(), damped.system().step_count());
+  // After the holds the loading is back on the dashpots and on the damped step of the present contacts.
+  EXPECT_TRUE(relaxed.system().linear_dashpots());
+  EXPECT_DOUBLE_EQ(relaxed.system().time_step(), request.params.engine.time_step_safety * relaxed.system().stable_time_step());
+}
+
 TEST(DemCompression, RestartContinuesBitForBit) {
   for (const Plates plates : {Plates::kRoller, Plates::kClamped}) {
     CompressionRequest request = block_request(cubic_block(4, 4, 6, 0.08), 0.02);

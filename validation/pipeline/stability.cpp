@@ -186,8 +186,8 @@ int validate_stability(const ValidateOptions& options) {
   const double case_transit_times = c.dem.compression.loading_transit_times;
   short_case.dem.compression.loading_transit_times = case_transit_times * strain_to / case_strain;
   // The records must rest well below the tolerance the map judges: on the FCC, knobs that cannot matter (the time
-  // step below its blow-up, the damping of a held record) moved the control points by up to 0.011 at the default
-  // hold_tolerance 0.02, and by at most 0.003 at 0.002.
+  // step below its blow-up, the damping of a held record) moved the control points by up to 0.011 at
+  // hold_tolerance 0.02 with the holds' dashpots, and by at most 0.003 at 0.002.
   double& hold = short_case.dem.compression.hold_tolerance;
   hold = std::min(hold, numerical_limit / kHoldBelowTolerance);
   if (root && hold < c.dem.compression.hold_tolerance)

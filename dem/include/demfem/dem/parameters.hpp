@@ -77,9 +77,15 @@ struct CompressionParams {
   /// displacement and the plate forces balance to tol (|F_top + F_bottom| <= tol max|F|); at most
   /// hold_transit_times transit times, with kinetic damping.
   /// Control points and frames are recorded then. Off: recorded in passing, interpolated between steps.
+  /// 0.005 (session 14): with the dashpots held at 0.02 the bcc's first record lay 22 % short of its equilibrium
+  /// (P2 0.028 against 0.036 at 0.002); without them, 0.005 records what 0.002 does to 0.001 in the discrepancy of
+  /// fcc, bcc and sandstone, in 37 % and 22 % fewer steps than the old default on fcc and bcc, 15 % more on sandstone.
   bool record_hold = true;
-  double hold_tolerance = 0.02;
+  double hold_tolerance = 0.005;
   double hold_transit_times = 20.0;
+  /// Keep the linear dashpots during the holds (DemSystem::set_linear_dashpots); off, a hold relaxes by kinetic
+  /// damping alone at the undamped sample's stable step.
+  bool hold_dashpots = false;
   /// A new contact closes a pore when the bond path between its spheres exceeds this x their distance.
   double pore_closing_ratio = 3.0;
   /// A cluster of spheres joined by intact bonds is a fragment when it holds at least this share of all spheres

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <iosfwd>
 #include <string>
+#include <array>
 #include <vector>
 
 #include "demfem/common/bond_network.hpp"
@@ -306,6 +307,15 @@ class DemSystem {
   /// One velocity-Verlet step; throws RunError on a blow-up (non-finite state, runaway motion).
   void step();
 
+  /// Switches the linear dashpots off (Table 1's beta of the parallel bonds' linear group, of the plate ties and of
+  /// the linear law's wall contacts; contacts between spheres keep the coefficients they were created with) or
+  /// back on. The compression's holds relax to equilibrium without them (CompressionParams::hold_dashpots).
+  void set_linear_dashpots(bool on);
+  bool linear_dashpots() const { return linear_dashpots_; }
+  /// Derives the stable step and the time step again from the present contacts and dashpots (time_step_safety x
+  /// the estimate; a given time_step stays as it is).
+  void retime();
+
   double time() const { return time_; }
   std::int64_t step_count() const { return step_; }
   double time_step() const { return dt_; }
@@ -455,6 +465,9 @@ class DemSystem {
   double min_radius_ = 0;
   std::int64_t step_ = 0, rebuilds_ = 0;
   bool initialized_ = false;
+  bool linear_dashpots_ = true;
+  /// The damping ratios the dashpots return to (set_linear_dashpots): bonded group normal, shear; linear law normal, shear.
+  std::array<double, 4> dashpot_ratios_{};
 };
 
 }  // namespace demfem::dem
