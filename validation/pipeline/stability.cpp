@@ -182,9 +182,8 @@ int validate_stability(const ValidateOptions& options) {
   const auto beyond = std::find_if(strains.begin(), strains.end(), [&](double s) { return s > spec.strain_to + 1e-12; });
   strains.erase(std::max(beyond, std::find_if(strains.begin(), strains.end(), [](double s) { return s > 0; }) + 1), strains.end());
   const double strain_to = strains.back(), case_strain = c.loading.strains.back();
-  // The case's loading velocity at the short run's target: the transit times scale with the strain to reach.
+  // Each variant keeps a loading velocity at the short run's target: its transit times scale with the strain (dem_variant).
   const double case_transit_times = c.dem.compression.loading_transit_times;
-  short_case.dem.compression.loading_transit_times = case_transit_times * strain_to / case_strain;
   // The records must rest well below the tolerance the map judges: on the FCC, knobs that cannot matter (the time
   // step below its blow-up, the damping of a held record) moved the control points by up to 0.011 at
   // hold_tolerance 0.02 with the holds' dashpots, and by at most 0.003 at 0.002.
@@ -317,7 +316,6 @@ int validate_stability(const ValidateOptions& options) {
     // Safe below the first self-contact (the case's strains up to it), failing at it.
     const std::optional<meshing::SelfContact>& touch = reference_fem.self_contact;
     StabilityRow safe;
-    safe.value = 0;
     safe.value = touch ? touch->strain : kSelfContactSearch;
     safe.setting = touch ? fmt::format("below strain {:.4g}", safe.value) : fmt::format("up to strain {:g} (no self-contact)", safe.value);
     contact.rows.push_back(safe);
@@ -411,15 +409,14 @@ int validate_stability(const ValidateOptions& options) {
     row.case_setting = e == params.eps;
     const DemTrial& t = trial(row.setting, base, model, e == eps.front());
     fill_dem_row(row, t);
-    if (t.run) {
-      row.error = compare(control(t.run->u), reference_u, -1).rel_rms_uz;
-      if (!t.run->summary.value("bonds_span_plates", true) && !row.fails) {
-        row.fails = true;
-        row.reason = "no path of bonds joins the plates: the bond network does not span the sample";
-      }
+    const bool spans = t.run && t.run->summary.value("bonds_span_plates", true);
+    if (t.run) row.error = compare(control(t.run->u), reference_u, -1).rel_rms_uz;
+    if (t.run && !spans && !row.fails) {
+      row.fails = true;
+      row.reason = "no path of bonds joins the plates: the bond network does not span the sample";
     }
     eps_knob.rows.push_back(row);
-    if (!t.run || !t.run->summary.value("bonds_span_plates", true)) break;  // a larger eps spans still less
+    if (!spans) break;  // a larger eps spans still less
   }
   if (!std::isnan(eps_knob.limit)) judge_errors(eps_knob);
   knobs.push_back(eps_knob);
