@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "support/run_command.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -22,9 +23,7 @@ struct Entry {
 };
 
 fs::path corpus_dir() {
-  const fs::path dir = fs::temp_directory_path() / "demfem_test_corpus";
-  fs::create_directories(dir);
-  return dir;
+  return demfem::testing::scratch_dir();
 }
 
 std::string write_bytes(const std::string& name, const std::vector<std::uint8_t>& bytes) {

@@ -12,6 +12,7 @@
 
 #include "demfem/common/run_info.hpp"
 #include "demfem/common/sphere_csv.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -22,9 +23,7 @@ using Result = demfem::testing::CommandResult;
 Result run(const std::string& args) { return demfem::testing::run_command(std::string(DEMFEM_BINARY) + " " + args); }
 
 fs::path scratch() {
-  const fs::path dir = fs::temp_directory_path() / "demfem_test_cli";
-  fs::create_directories(dir);
-  return dir;
+  return demfem::testing::scratch_dir();
 }
 
 std::string write_bytes(const std::string& name, const std::vector<unsigned char>& bytes) {

@@ -12,6 +12,7 @@
 #include "demfem/common/error.hpp"
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/common/vtk_writer.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace demfem;
@@ -19,8 +20,7 @@ using namespace demfem;
 namespace {
 
 std::string temp_file(const std::string& name, const std::string& text) {
-  const fs::path dir = fs::temp_directory_path() / "demfem_test_common";
-  fs::create_directories(dir);
+  const fs::path dir = demfem::testing::scratch_dir();
   const fs::path path = dir / name;
   std::ofstream(path) << text;
   return path.string();

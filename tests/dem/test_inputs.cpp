@@ -10,6 +10,7 @@
 #include "demfem/common/run_info.hpp"
 #include "demfem/dem/compression.hpp"
 #include "demfem/dem/parameters.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace demfem::dem {
 namespace {
@@ -19,9 +20,7 @@ namespace fs = std::filesystem;
 class DemInputs : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("demfem_dem_inputs_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::create_directories(dir_);
+    dir_ = demfem::testing::scratch_dir();
   }
   void TearDown() override { fs::remove_all(dir_); }
   std::string write(const std::string& name, const std::string& text) const {

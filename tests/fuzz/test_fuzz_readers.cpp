@@ -20,6 +20,7 @@
 #include "demfem/dem/parameters.hpp"
 #include "demfem/meshing/image.hpp"
 #include "demfem/validation/case.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace demfem {
 namespace {
@@ -36,9 +37,7 @@ const std::uint64_t kSeed = env_or("DEMFEM_FUZZ_SEED", 20261218);
 const int kMutationsPerFormat = int(env_or("DEMFEM_FUZZ_MUTATIONS", 400));
 
 fs::path scratch() {
-  const fs::path dir = fs::temp_directory_path() / "demfem_test_fuzz";
-  fs::create_directories(dir);
-  return dir;
+  return demfem::testing::scratch_dir();
 }
 
 void write_file(const fs::path& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }

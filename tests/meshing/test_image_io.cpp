@@ -3,7 +3,6 @@
 // (TIFF with libtiff, .npy by hand) into a fresh temporary folder.
 #include <gtest/gtest.h>
 #include <tiffio.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -18,6 +17,7 @@
 
 #include "demfem/common/error.hpp"
 #include "demfem/meshing/image.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace demfem::meshing {
 namespace {
@@ -185,10 +185,7 @@ std::vector<Bytes> slices_of(const Bytes& values, const Dims& dims) {
 class ImageIo : public ::testing::Test {
  protected:
   void SetUp() override {
-    folder_ = fs::temp_directory_path() / ("demfem_test_image_io_" + std::to_string(::getpid()) + "_" +
-                                           ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(folder_);
-    fs::create_directories(folder_);
+    folder_ = demfem::testing::scratch_dir();
   }
   void TearDown() override { fs::remove_all(folder_); }
   std::string file(const std::string& name) const { return (folder_ / name).string(); }

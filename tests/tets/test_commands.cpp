@@ -11,6 +11,7 @@
 #include "demfem/common/run_info.hpp"
 #include "demfem/meshing/image.hpp"
 #include "support/run_command.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace demfem::meshing {
 namespace {
@@ -20,11 +21,7 @@ int run(const std::string& args) { return demfem::testing::run_command(std::stri
 class Commands : public ::testing::Test {
  protected:
   void SetUp() override {
-    // One folder per test: ctest runs the tests of this fixture in parallel processes.
-    dir_ = std::filesystem::temp_directory_path() /
-           (std::string("demfem_test_commands_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
+    dir_ = demfem::testing::scratch_dir();
     // A 12^3 sample with a spherical pore, and a floating solid voxel that cleaning removes.
     VoxelImage image = make_image({12, 12, 12});
     for (int k = 0; k < 12; ++k)

@@ -10,6 +10,7 @@
 #include "demfem/common/error.hpp"
 #include "demfem/meshing/generators.hpp"
 #include "demfem/validation/case.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace demfem;
@@ -20,8 +21,7 @@ namespace {
 std::string cases_dir() { return DEMFEM_CASES_DIR; }
 
 std::string write_case(const std::string& name, const std::string& text) {
-  const fs::path dir = fs::temp_directory_path() / "demfem_test_case";
-  fs::create_directories(dir);
+  const fs::path dir = demfem::testing::scratch_dir();
   const fs::path path = dir / name;
   std::ofstream(path) << text;
   return path.string();

@@ -7,6 +7,7 @@
 
 #include "demfem/common/error.hpp"
 #include "demfem/validation/compare.hpp"
+#include "support/scratch_dir.hpp"
 
 using namespace demfem;
 using namespace demfem::validation;
@@ -68,7 +69,7 @@ TEST(Compare, MismatchedModelsAreRefused) {
 
 TEST(Compare, CsvAndSummaryPointsCarryTheSameNumbers) {
   const PointDisplacements dem = series(1.05), fem = series(1.0);
-  const std::string path = (std::filesystem::temp_directory_path() / "demfem_displacements.csv").string();
+  const std::string path = (demfem::testing::scratch_dir() / "displacements.csv").string();
   write_displacements_csv(path, dem, fem);
   const nlohmann::json points = points_json(dem, fem);
   std::ifstream in(path);

@@ -7,6 +7,7 @@
 #include "demfem/common/error.hpp"
 #include "demfem/validation/case.hpp"
 #include "demfem/validation/resolved_case.hpp"
+#include "support/scratch_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace demfem;
@@ -15,9 +16,7 @@ using namespace demfem::validation;
 namespace {
 
 fs::path dir() {
-  const fs::path d = fs::temp_directory_path() / "demfem_test_resolved";
-  fs::create_directories(d);
-  return d;
+  return demfem::testing::scratch_dir();
 }
 
 }  // namespace
