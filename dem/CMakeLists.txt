@@ -3,7 +3,8 @@
 file(GLOB DEM_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(demfem_dem ${DEM_SOURCES})
 demfem_library(demfem_dem)
-target_link_libraries(demfem_dem PUBLIC demfem_common Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE CLI11::CLI11 PkgConfig::TOMLPP)
+target_link_libraries(demfem_dem PUBLIC demfem_common Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE CLI11::CLI11 PkgConfig::TOMLPP
+                                 demfem_properties)  # `demfem dem --properties` (the command line only)
 demfem_warnings(demfem_dem)
 
 # The force pass runs the contact laws on SIMD packs (dem/src/force_pass.cpp): build the engine for the widest

@@ -2,8 +2,11 @@
 #include "demfem/dem/cli.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
+#include <iostream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -20,6 +23,7 @@
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/dem/compression.hpp"
 #include "demfem/dem/parameters.hpp"
+#include "demfem/properties/deformed_states.hpp"
 
 namespace demfem::dem {
 namespace {
@@ -29,6 +33,9 @@ struct DemOptions {
   std::vector<std::string> overrides;
   double strain_to = 0;
   std::vector<double> record_strains;
+  std::vector<double> property_strains;  // --properties: the states whose pore space is measured after the run
+  std::string property_list;
+  double sphere_growth = 0;
   long long checkpoint_every = 0;
   int threads = 0;
   bool quiet = false;
@@ -47,6 +54,16 @@ int run_dem(const DemOptions& o) {
   apply_overrides(request.params, o.overrides);
   request.target_strain = o.strain_to;
   request.record_strains = o.record_strains;
+  // The measured states are recorded states: every check of --properties before the first step.
+  properties::DeformedStatesRequest pore_space;
+  pore_space.measure.only = properties::parse_property_list(o.property_list, "--properties-only");
+  pore_space.measure.lbm.validate();
+  pore_space.sphere_growth = o.sphere_growth;
+  for (const double s : o.property_strains) {
+    if (!std::isfinite(s) || s < 0 || s > o.strain_to)
+      throw InputError(fmt::format("--properties strain {} is not a strain from 0 to --strain-to {}", s, o.strain_to));
+    request.record_strains.push_back(s);
+  }
   if (!o.points.empty()) {
     request.control_points = read_control_points(o.points);
   } else if (case_document) {  // the case's [points] table (DESIGN.md §2)
@@ -69,6 +86,13 @@ int run_dem(const DemOptions& o) {
   }
   if (o.checkpoint_every > 0) run.save_checkpoint(checkpoint);
   run.write_outputs();
+  std::vector<double> lbm_not_converged;
+  if (!o.property_strains.empty()) {
+    pore_space.dem_dir = o.out;
+    pore_space.strains = o.property_strains;
+    pore_space.out_dir = o.out + "/properties";
+    lbm_not_converged = properties::measure_deformed_states(pore_space).lbm_not_converged;
+  }
   const auto summary = run.summary();
   fmt::print(
       "dem: {} spheres, {} bonds, {} steps (dt {:.4g}), strain {:.4g}, stress {:.6g}, modulus {}, "
@@ -76,6 +100,13 @@ int run_dem(const DemOptions& o) {
       summary["spheres"].get<std::size_t>(), summary["bonds"].get<std::size_t>(), summary["steps"].get<long long>(),
       run.system().time_step(), run.strain(), run.rows().back().stress_zz, summary["modulus"]["value"].dump(),
       summary["quasi_static_index"]["max_in_modulus_window"].dump(), o.out);
+  if (!lbm_not_converged.empty()) {
+    // The DEM and the other descriptors stand; those permeabilities do not (as `demfem properties` says it).
+    std::cerr << fmt::format("demfem dem: the LBM did not converge at strain(s) {}: their permeability_voxel2 is not a "
+                             "steady-state value (properties/properties.json)\n",
+                             fmt::join(lbm_not_converged, ", "));
+    return kExitRunFailed;
+  }
   return kExitOk;
 }
 
@@ -98,6 +129,17 @@ void add_commands(CLI::App& app, int& exit_code) {
   dem->add_option("--record-strains", options->record_strains,
                   "strains at which control points and frames are recorded")
       ->delimiter(',');
+  dem->add_option("--properties", options->property_strains,
+                  "after the run, voxelise the states at these strains (and 0) and measure their pore space as demfem "
+                  "properties does: OUT/properties/ (issue 16)")
+      ->delimiter(',');
+  dem->add_option("--properties-only", options->property_list,
+                  "with --properties: a comma-separated subset of porosity, specific_surface_area, characteristic_lengths, "
+                  "lacunarity, fractal_dimension, succolarity, permeability");
+  dem->add_option("--sphere-growth", options->sphere_growth,
+                  "with --properties: voxels added to every radius when voxelising (0 to 0.49)")
+      ->check(CLI::Range(0.0, 0.49))
+      ->capture_default_str();
   dem->add_option("--points", options->points,
                   "control points CSV (x,y,z; voxel coordinates); default: the case's [points]");
   dem->add_option("--out", options->out, "output directory")->required();

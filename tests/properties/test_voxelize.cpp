@@ -8,9 +8,11 @@
 #include <iterator>
 #include <random>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "../support/run_command.hpp"
+#include "../support/scratch_dir.hpp"
 #include "demfem/common/vtk_reader.hpp"
 #include "demfem/common/vtk_writer.hpp"
 #include "demfem/meshing/sphere_model.hpp"
@@ -102,6 +104,50 @@ TEST(Voxelize, TheRestFrameIsTheImageAndAShiftedFrameTheShiftedImage) {
   EXPECT_EQ(cut.status, 2) << cut.output;
   EXPECT_NE(cut.output.find("truncated"), std::string::npos) << cut.output;
   EXPECT_FALSE(std::filesystem::exists(dir / "c"));
+}
+
+TEST(Voxelize, DemPropertiesMeasureTheStatesTheRunRecords) {
+  // `demfem dem --properties`: the run records the states asked for and measures them as demfem properties does;
+  // an eps = 0 model's rest state is its image, so its porosity is the image's.
+  const meshing::VoxelImage image = blobs(3);
+  const std::filesystem::path dir = demfem::testing::scratch_dir();
+  std::ofstream((dir / "rock.raw").string(), std::ios::binary)
+      .write(reinterpret_cast<const char*>(image.data.data()), std::streamsize(image.data.size()));
+  const std::string demfem = std::string(DEMFEM_BINARY);
+  const testing::CommandResult spheres = testing::run_command(demfem + " spheres " + (dir / "rock.raw").string() +
+                                                              " --dims 16 16 16 --eps 0 --out " + (dir / "s.csv").string() +
+                                                              " --network " + (dir / "n.csv").string());
+  ASSERT_EQ(spheres.status, 0) << spheres.output;
+  const std::string dem = demfem + " dem " + (dir / "s.csv").string() + " --network " + (dir / "n.csv").string() +
+                          " --strain-to 0.01 --quiet --properties-only porosity --out ";
+  const testing::CommandResult run = testing::run_command(dem + (dir / "out").string() + " --properties 0.01");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_EQ(read_bytes(dir / "out/properties/strain_0.0000.raw"), image.data);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/properties/strain_0.0100.mhd"));
+  std::ifstream csv(dir / "out/properties/properties.csv");
+  std::string line, rows;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "state,strain,property,value,normalised_by_model_rest,normalised_by_image");
+  std::size_t porosity_rows = 0;
+  while (std::getline(csv, line)) porosity_rows += line.find(",porosity,") != std::string::npos, rows += line + "\n";
+  EXPECT_EQ(porosity_rows, 2u) << rows;  // strain 0 and 0.01, nothing else measured
+  const std::size_t solid = image.count_solid();
+  EXPECT_NE(rows.find(fmt::format("dem,0,porosity,{:.9g},1,", 1.0 - double(solid) / double(image.size()))), std::string::npos) << rows;
+  const nlohmann::json props = nlohmann::json::parse(std::ifstream((dir / "out/properties/properties.json").string()));
+  EXPECT_EQ(props["states"].size(), 2u);
+  EXPECT_TRUE(props.contains("demfem")) << props.dump().substr(0, 300);  // what the run used (run_info)
+
+  // A strain beyond the run, an unknown property: one line, exit 2, before the DEM writes anything.
+  const testing::CommandResult beyond = testing::run_command(dem + (dir / "beyond").string() + " --properties 0.02");
+  EXPECT_EQ(beyond.status, 2) << beyond.output;
+  EXPECT_NE(beyond.output.find("--properties strain 0.02"), std::string::npos) << beyond.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "beyond"));
+  const testing::CommandResult unknown =
+      testing::run_command(demfem + " dem " + (dir / "s.csv").string() + " --network " + (dir / "n.csv").string() +
+                           " --strain-to 0.01 --quiet --properties 0.01 --properties-only poro --out " + (dir / "unknown").string());
+  EXPECT_EQ(unknown.status, 2) << unknown.output;
+  EXPECT_NE(unknown.output.find("poro"), std::string::npos) << unknown.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "unknown"));
 }
 
 TEST(Voxelize, TheCompressedHeightKeepsTheLayersWhoseCentresLieBelowThePlate) {

@@ -1,0 +1,89 @@
+#include "demfem/properties/deformed_states.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <fmt/format.h>
+
+#include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
+
+namespace demfem::properties {
+namespace {
+
+double scalar(const nlohmann::json& props, const std::string& key) {
+  if (!props.contains(key) || !props[key]["value"].is_number()) return std::nan("");
+  return props[key]["value"].get<double>();
+}
+
+bool lbm_converged(const nlohmann::json& props) {
+  return !props.contains("lbm") || !props["lbm"].contains("converged") || props["lbm"]["converged"].get<bool>();
+}
+
+std::string csv_number(double value) { return std::isfinite(value) ? fmt::format("{:.9g}", value) : std::string(); }
+
+}  // namespace
+
+DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
+  const double t0 = wall_seconds();
+  const std::vector<DemState> dem_states = read_dem_states(request.dem_dir, request.strains);
+  const SampleGrid grid = request.grid ? *request.grid : sample_grid(dem_states.front().frame);
+  std::filesystem::create_directories(request.out_dir);
+  DeformedStates result;
+
+  nlohmann::json states = nlohmann::json::array(), image_props;
+  if (request.image) {
+    std::cout << "properties: the model's image\n" << std::flush;
+    image_props = measure_properties(*request.image, request.measure);
+    states.push_back({{"state", "image"}, {"properties", image_props}});
+  }
+  nlohmann::json rest_props;
+  std::vector<double> strains;
+  for (const DemState& dem_state : dem_states) {
+    const double strain = dem_state.strain;
+    strains.push_back(strain);
+    const meshing::VoxelImage image = voxelize(dem_state.frame, grid, strain, request.sphere_growth);
+    const std::string name = state_image_name(strain);
+    meshing::write_mhd((std::filesystem::path(request.out_dir) / name).string(), image);
+    std::cout << fmt::format("properties: DEM state at strain {:.4f} ({} x {} x {})\n", strain, image.nx(), image.ny(), image.nz())
+              << std::flush;
+    nlohmann::json props = measure_properties(image, request.measure);
+    if (!lbm_converged(props)) result.lbm_not_converged.push_back(strain);
+    if (strain == 0.0) rest_props = props;
+    states.push_back({{"state", "dem"}, {"strain", strain}, {"image", name}, {"dims", image.dims}, {"properties", props}});
+  }
+  // Long form: every scalar of every state, normalised by the model's strain-0 image and (given one) by its source image.
+  const std::string csv_path = (std::filesystem::path(request.out_dir) / "properties.csv").string();
+  std::ofstream csv(csv_path);
+  csv << "state,strain,property,value,normalised_by_model_rest,normalised_by_image\n";
+  for (const nlohmann::json& state : states)
+    for (const std::string& key : scalar_property_keys()) {
+      const double value = scalar(state["properties"], key);
+      if (std::isnan(value)) continue;
+      const double by_image = request.image ? value / scalar(image_props, key) : std::nan("");
+      csv << fmt::format("{},{},{},{:.9g},{},{}\n", state["state"].get<std::string>(),
+                         state.contains("strain") ? fmt::format("{}", state["strain"].get<double>()) : std::string(), key, value,
+                         csv_number(value / scalar(rest_props, key)), csv_number(by_image));
+    }
+  if (!csv) throw InputError(fmt::format("cannot write {}", csv_path));
+  nlohmann::json json = run_info();
+  json["source"] = request.dem_dir;
+  json["grid"] = {{"lower", grid.lower}, {"dims", grid.dims}, {"voxel", "1 model unit (the input image's voxel)"}};
+  json["states"] = states;
+  json["sphere_growth"] = request.sphere_growth;
+  json["voxelisation"] = "voxel centre in a sphere of the frame (radius + sphere_growth) on the grid; under strain the layers "
+                         "whose centres lie below the top plate";
+  json["normalisation"] = request.image ? "normalised_by_model_rest: by the DEM model's strain-0 image (its volume loss is not a "
+                                          "strain effect); normalised_by_image: by the model's source image"
+                                        : "normalised_by_model_rest: by the DEM model's strain-0 image (no source image given)";
+  json["lbm_not_converged_at_strains"] = result.lbm_not_converged;
+  json["wall_s"] = wall_seconds() - t0;
+  write_json((std::filesystem::path(request.out_dir) / "properties.json").string(), json);
+  result.summary = {{"csv", "properties/properties.csv"}, {"json", "properties/properties.json"}, {"strains", strains},
+                    {"lbm_not_converged_at_strains", result.lbm_not_converged}, {"wall_s", wall_seconds() - t0}};
+  return result;
+}
+
+}  // namespace demfem::properties
