@@ -23,6 +23,7 @@
 #include "demfem/common/sphere_csv.hpp"
 #include "demfem/dem/compression.hpp"
 #include "demfem/dem/parameters.hpp"
+#include "demfem/properties/cli.hpp"
 #include "demfem/properties/deformed_states.hpp"
 
 namespace demfem::dem {
@@ -35,7 +36,7 @@ struct DemOptions {
   std::vector<double> record_strains;
   std::vector<double> property_strains;  // --properties: the states whose pore space is measured after the run
   std::string property_list;
-  double sphere_growth = 0;
+  properties::VoxelizeOptions voxelize;
   long long checkpoint_every = 0;
   int threads = 0;
   bool quiet = false;
@@ -58,7 +59,7 @@ int run_dem(const DemOptions& o) {
   properties::DeformedStatesRequest pore_space;
   pore_space.measure.only = properties::parse_property_list(o.property_list, "--properties-only");
   pore_space.measure.lbm.validate();
-  pore_space.sphere_growth = o.sphere_growth;
+  pore_space.voxelize = o.voxelize;
   for (const double s : o.property_strains) {
     if (!std::isfinite(s) || s < 0 || s > o.strain_to)
       throw InputError(fmt::format("--properties strain {} is not a strain from 0 to --strain-to {}", s, o.strain_to));
@@ -136,10 +137,7 @@ void add_commands(CLI::App& app, int& exit_code) {
   dem->add_option("--properties-only", options->property_list,
                   "with --properties: a comma-separated subset of porosity, specific_surface_area, characteristic_lengths, "
                   "lacunarity, fractal_dimension, succolarity, permeability");
-  dem->add_option("--sphere-growth", options->sphere_growth,
-                  "with --properties: voxels added to every radius when voxelising (0 to 0.49)")
-      ->check(CLI::Range(0.0, 0.49))
-      ->capture_default_str();
+  properties::add_voxelize_options(dem, options->voxelize);
   dem->add_option("--points", options->points,
                   "control points CSV (x,y,z; voxel coordinates); default: the case's [points]");
   dem->add_option("--out", options->out, "output directory")->required();

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <set>
 #include <string>
@@ -33,21 +34,18 @@ void add_voxelize_command(CLI::App& app, int& exit_code) {
   struct Args {
     std::string dem_dir, out;
     std::vector<double> strains;
-    double growth = 0;
+    VoxelizeOptions voxelize;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand("voxelize", "deformed DEM states as binary images (a voxel is solid when its centre "
-                                                 "lies in a sphere), for demfem properties (issue 16)");
+  CLI::App* cmd = app.add_subcommand("voxelize", "deformed DEM states as binary images (a voxel is solid when its centre lies "
+                                                 "in a sphere, or --voxel-rule), for demfem properties (issue 16)");
   cmd->add_option("dem_dir", args->dem_dir, "output folder of demfem dem (dem.pvd and frames/)")->required();
   cmd->add_option("--strains", args->strains, "strains to voxelise, comma-separated; each must have a frame "
                                               "(demfem dem --record-strains); 0 is always written")
       ->delimiter(',')
       ->required();
   cmd->add_option("--out", args->out, "folder for strain_S.mhd/.raw and voxelize.json")->required();
-  cmd->add_option("--sphere-growth", args->growth,
-                  "voxels added to every radius (0 to 0.49: an image model's rest frame is still its image)")
-      ->check(CLI::Range(0.0, 0.49))
-      ->capture_default_str();
+  add_voxelize_options(cmd, args->voxelize);
   cmd->callback([args, &exit_code] {
     const double t0 = wall_seconds();
     // Every frame is read before the first image is written: a damaged one leaves nothing behind.
@@ -58,24 +56,27 @@ void add_voxelize_command(CLI::App& app, int& exit_code) {
     json["source"] = args->dem_dir;
     json["grid"] = {{"lower", grid.lower}, {"dims", grid.dims}, {"voxel", "1 model unit (the input image's voxel)"}};
     json["region"] = "the strain-0 frame's sphere extent rounded out to whole voxels (for a model made from an image: its box)";
-    json["compressed_height"] = "at strain e the image keeps the voxel layers whose centres lie below the top plate, "
-                                "lower z + (1 - e) height: ceil((1 - e) nz - 1/2) layers";
-    json["solid"] = "voxel centre inside a sphere of the frame (radii as at rest, plus sphere_growth)";
-    json["sphere_growth"] = args->growth;
+    json["compressed_height"] = kCompressedHeightText;
+    json["voxel_rule"] = to_string(args->voxelize.rule);
+    json["solid"] = voxel_rule_text(args->voxelize.rule);
+    json["sphere_growth"] = args->voxelize.growth;
+    json["porosity_of_sphere_union"] = kUnionPorosityText;
     json["normalised_by"] = "the strain-0 image of the sphere model (the model's own volume loss is not a strain effect)";
     json["images"] = nlohmann::json::array();
     double rest_porosity = 0;
     for (const DemState& state : states) {
       const double s = state.strain;
-      const meshing::VoxelImage image = voxelize(state.frame, grid, s, args->growth);
+      const VoxelizedState voxelized = voxelize(state.frame, grid, s, args->voxelize);
+      const meshing::VoxelImage& image = voxelized.image;
       const std::string name = state_image_name(s);
       meshing::write_mhd((std::filesystem::path(args->out) / name).string(), image);
       const double phi = porosity(image);
       if (s == 0.0) rest_porosity = phi;
       json["images"].push_back({{"strain", s}, {"file", name}, {"dims", image.dims}, {"porosity", phi},
-                                {"porosity_normalised", rest_porosity > 0 ? nlohmann::json(phi / rest_porosity) : nlohmann::json(nullptr)}});
-      std::cout << fmt::format("voxelize: strain {:.4f}: {} x {} x {}, porosity {:.4f} -> {}\n", s, image.nx(), image.ny(),
-                               image.nz(), phi, name)
+                                {"porosity_normalised", rest_porosity > 0 ? nlohmann::json(phi / rest_porosity) : nlohmann::json(nullptr)},
+                                {"porosity_of_sphere_union", voxelized.union_porosity}});
+      std::cout << fmt::format("voxelize: strain {:.4f}: {} x {} x {}, porosity {:.4f} (the spheres' union {:.4f}) -> {}\n", s,
+                               image.nx(), image.ny(), image.nz(), phi, voxelized.union_porosity, name)
                 << std::flush;
     }
     json["wall_s"] = wall_seconds() - t0;
@@ -85,6 +86,19 @@ void add_voxelize_command(CLI::App& app, int& exit_code) {
 }
 
 }  // namespace
+
+void add_voxelize_options(CLI::App* command, VoxelizeOptions& options) {
+  command->add_option("--voxel-rule", options.rule,
+                      "when a voxel of a DEM state is solid: centre (its centre in a sphere: an image model's rest frame "
+                      "gives its image) or half_volume (more than half of it in the spheres); the spheres' union porosity "
+                      "is reported beside either")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, VoxelRule>{{"half_volume", VoxelRule::half_volume},
+                                                                            {"centre", VoxelRule::centre}}))
+      ->default_str("centre");
+  command->add_option("--sphere-growth", options.growth, "voxels added to every radius when voxelising (0 to 0.49)")
+      ->check(CLI::Range(0.0, 0.49))
+      ->capture_default_str();
+}
 
 void add_commands(CLI::App& app, int& exit_code) {
   add_voxelize_command(app, exit_code);

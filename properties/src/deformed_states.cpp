@@ -44,7 +44,8 @@ DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
   for (const DemState& dem_state : dem_states) {
     const double strain = dem_state.strain;
     strains.push_back(strain);
-    const meshing::VoxelImage image = voxelize(dem_state.frame, grid, strain, request.sphere_growth);
+    const VoxelizedState voxelized = voxelize(dem_state.frame, grid, strain, request.voxelize);
+    const meshing::VoxelImage& image = voxelized.image;
     const std::string name = state_image_name(strain);
     meshing::write_mhd((std::filesystem::path(request.out_dir) / name).string(), image);
     std::cout << fmt::format("properties: DEM state at strain {:.4f} ({} x {} x {})\n", strain, image.nx(), image.ny(), image.nz())
@@ -52,7 +53,8 @@ DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
     nlohmann::json props = measure_properties(image, request.measure);
     if (!lbm_converged(props)) result.lbm_not_converged.push_back(strain);
     if (strain == 0.0) rest_props = props;
-    states.push_back({{"state", "dem"}, {"strain", strain}, {"image", name}, {"dims", image.dims}, {"properties", props}});
+    states.push_back({{"state", "dem"}, {"strain", strain}, {"image", name}, {"dims", image.dims},
+                      {"porosity_of_sphere_union", voxelized.union_porosity}, {"properties", props}});
   }
   // Long form: every scalar of every state, normalised by the model's strain-0 image and (given one) by its source image.
   const std::string csv_path = (std::filesystem::path(request.out_dir) / "properties.csv").string();
@@ -72,9 +74,11 @@ DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
   json["source"] = request.dem_dir;
   json["grid"] = {{"lower", grid.lower}, {"dims", grid.dims}, {"voxel", "1 model unit (the input image's voxel)"}};
   json["states"] = states;
-  json["sphere_growth"] = request.sphere_growth;
-  json["voxelisation"] = "voxel centre in a sphere of the frame (radius + sphere_growth) on the grid; under strain the layers "
-                         "whose centres lie below the top plate";
+  json["voxel_rule"] = to_string(request.voxelize.rule);
+  json["sphere_growth"] = request.voxelize.growth;
+  json["voxelisation"] = voxel_rule_text(request.voxelize.rule);
+  json["compressed_height"] = kCompressedHeightText;
+  json["porosity_of_sphere_union"] = kUnionPorosityText;
   json["normalisation"] = request.image ? "normalised_by_model_rest: by the DEM model's strain-0 image (its volume loss is not a "
                                           "strain effect); normalised_by_image: by the model's source image"
                                         : "normalised_by_model_rest: by the DEM model's strain-0 image (no source image given)";

@@ -38,13 +38,114 @@ std::int64_t compressed_layers(const SampleGrid& grid, double strain) {
   return std::clamp<std::int64_t>(std::int64_t(std::ceil(plate - 0.5)), 0, grid.dims[2]);
 }
 
-meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, double growth) {
+VoxelRule parse_voxel_rule(const std::string& name, const std::string& where) {
+  if (name == "half_volume") return VoxelRule::half_volume;
+  if (name == "centre") return VoxelRule::centre;
+  throw InputError(fmt::format("{} = \"{}\": the voxel rule is half_volume or centre", where, name));
+}
+
+std::string to_string(VoxelRule rule) { return rule == VoxelRule::centre ? "centre" : "half_volume"; }
+
+std::string voxel_rule_text(VoxelRule rule) {
+  return rule == VoxelRule::centre ? "a voxel is solid when its centre lies in a sphere of the frame (radius + sphere_growth)"
+                                   : "a voxel is solid when more than half of its volume below the top plate lies in the spheres of "
+                                     "the frame (radius + sphere_growth; 4^3 sub-samples per voxel)";
+}
+
+namespace {
+
+constexpr int kSub = 4;  // sub-samples per voxel edge: the centres of a 4^3 sub-grid
+
+/// Counts, voxel by voxel, the sub-samples below the plate that lie in a sphere (each counted once however many
+/// spheres hold it), one voxel layer at a time; `layers` layers from the bottom, the last ones possibly cut by
+/// the plate. Every voxel's count is the same for any thread count.
+struct SubVoxelCover {
+  std::vector<std::uint8_t> covered;  // per voxel, 0 .. 64
+  std::vector<int> levels;            // per layer: its sub-sample levels below the plate, 0 .. 4
+};
+
+SubVoxelCover cover_sub_samples(const std::vector<Sphere>& spheres, const meshing::Dims& dims, std::int64_t layers, double plate) {
+  const std::int64_t nx = dims[0], ny = dims[1], fx = kSub * nx, fy = kSub * ny;
+  SubVoxelCover cover;
+  cover.covered.assign(std::size_t(nx * ny * layers), 0);
+  cover.levels.resize(std::size_t(layers));
+  std::vector<std::vector<std::uint32_t>> in_layer(static_cast<std::size_t>(layers));
+  for (std::uint32_t s = 0; s < spheres.size(); ++s) {
+    const std::int64_t lo = std::max<std::int64_t>(0, std::int64_t(std::floor(spheres[s].z - spheres[s].r)));
+    const std::int64_t hi = std::min<std::int64_t>(layers - 1, std::int64_t(std::floor(spheres[s].z + spheres[s].r)));
+    for (std::int64_t k = lo; k <= hi; ++k) in_layer[std::size_t(k)].push_back(s);
+  }
+#pragma omp parallel
+  {
+    std::vector<std::uint8_t> fine(std::size_t(fx * fy * kSub));
+#pragma omp for schedule(dynamic, 1)
+    for (std::int64_t k = 0; k < layers; ++k) {
+      int levels = 0;
+      while (levels < kSub && double(k) + (levels + 0.5) / kSub < plate) ++levels;
+      cover.levels[std::size_t(k)] = levels;
+      std::fill(fine.begin(), fine.end(), 0);
+      for (const std::uint32_t s : in_layer[std::size_t(k)]) {
+        const Sphere& sp = spheres[s];
+        for (int q = 0; q < levels; ++q) {
+          const double dz = double(k) + (q + 0.5) / kSub - sp.z, rz2 = sp.r * sp.r - dz * dz;
+          if (rz2 < 0) continue;
+          const double ry = std::sqrt(rz2);
+          // Sub-sample rows b with centre (b + 1/2) / kSub in [y - ry, y + ry], and in each the run along x.
+          const std::int64_t b0 = std::max<std::int64_t>(0, std::int64_t(std::ceil((sp.y - ry) * kSub - 0.5)));
+          const std::int64_t b1 = std::min<std::int64_t>(fy - 1, std::int64_t(std::floor((sp.y + ry) * kSub - 0.5)));
+          for (std::int64_t b = b0; b <= b1; ++b) {
+            const double dy = (double(b) + 0.5) / kSub - sp.y, rx2 = rz2 - dy * dy;
+            if (rx2 < 0) continue;
+            const double rx = std::sqrt(rx2);
+            const std::int64_t a0 = std::max<std::int64_t>(0, std::int64_t(std::ceil((sp.x - rx) * kSub - 0.5)));
+            const std::int64_t a1 = std::min<std::int64_t>(fx - 1, std::int64_t(std::floor((sp.x + rx) * kSub - 0.5)));
+            if (a0 <= a1) std::fill_n(fine.begin() + (q * fy + b) * fx + a0, a1 - a0 + 1, std::uint8_t(1));
+          }
+        }
+      }
+      for (std::int64_t j = 0; j < ny; ++j)
+        for (std::int64_t i = 0; i < nx; ++i) {
+          int count = 0;
+          for (int q = 0; q < levels; ++q)
+            for (int b = 0; b < kSub; ++b)
+              for (int a = 0; a < kSub; ++a) count += fine[std::size_t((q * fy + kSub * j + b) * fx + kSub * i + a)];
+          cover.covered[std::size_t(i + nx * (j + ny * k))] = std::uint8_t(count);
+        }
+    }
+  }
+  return cover;
+}
+
+}  // namespace
+
+VoxelizedState voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, const VoxelizeOptions& options) {
   // The frame in the grid's coordinates (voxel (0,0,0) at the grid's lower corner), radii grown.
   std::vector<Sphere> spheres(frame.radii.size());
   for (std::size_t s = 0; s < spheres.size(); ++s)
     spheres[s] = {frame.centres[3 * s] - double(grid.lower[0]), frame.centres[3 * s + 1] - double(grid.lower[1]),
-                  frame.centres[3 * s + 2] - double(grid.lower[2]), frame.radii[s] + growth};
-  return meshing::voxelize_spheres(spheres, {grid.dims[0], grid.dims[1], compressed_layers(grid, strain)});
+                  frame.centres[3 * s + 2] - double(grid.lower[2]), frame.radii[s] + options.growth};
+  const std::int64_t kept = compressed_layers(grid, strain);
+  const double plate = (1.0 - strain) * double(grid.dims[2]);
+  // Every layer with sub-samples below the plate counts for the union; the image keeps those whose centres are.
+  const std::int64_t touched = std::min<std::int64_t>(grid.dims[2], std::int64_t(std::ceil(plate - 0.5 / kSub)));
+  const SubVoxelCover cover = cover_sub_samples(spheres, grid.dims, std::max(kept, touched), plate);
+  VoxelizedState state;
+  double in_box = 0, in_spheres = 0;
+  for (std::size_t v = 0; v < cover.covered.size(); ++v) {
+    in_box += kSub * kSub * cover.levels[v / std::size_t(grid.dims[0] * grid.dims[1])];
+    in_spheres += cover.covered[v];
+  }
+  state.union_porosity = in_box > 0 ? 1.0 - in_spheres / in_box : 0.0;
+  const meshing::Dims dims{grid.dims[0], grid.dims[1], kept};
+  if (options.rule == VoxelRule::centre) {
+    state.image = meshing::voxelize_spheres(spheres, dims);
+    return state;
+  }
+  state.image = meshing::make_image(dims);
+  const std::size_t layer = std::size_t(grid.dims[0] * grid.dims[1]);
+  for (std::size_t v = 0; v < state.image.data.size(); ++v)
+    state.image.data[v] = 2 * int(cover.covered[v]) > kSub * kSub * cover.levels[v / layer];
+  return state;
 }
 
 SphereFrame read_sphere_frame(const std::string& path) {

@@ -3,6 +3,7 @@
 // image, and a rigid shift by whole voxels as the shifted image cut to the compressed height.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -13,6 +14,7 @@
 
 #include "../support/run_command.hpp"
 #include "../support/scratch_dir.hpp"
+#include "demfem/common/error.hpp"
 #include "demfem/common/vtk_reader.hpp"
 #include "demfem/common/vtk_writer.hpp"
 #include "demfem/meshing/sphere_model.hpp"
@@ -148,6 +150,44 @@ TEST(Voxelize, DemPropertiesMeasureTheStatesTheRunRecords) {
   EXPECT_EQ(unknown.status, 2) << unknown.output;
   EXPECT_NE(unknown.output.find("poro"), std::string::npos) << unknown.output;
   EXPECT_FALSE(std::filesystem::exists(dir / "unknown"));
+}
+
+TEST(Voxelize, TheUnionPorosityIsTheBoxOutsideTheSpheresUpToThePlate) {
+  // One ball of radius 5 well inside a 16^3 grid: the box outside it, at rest and with the plate at 12 (strain
+  // 0.25, the ball still below it); 4^3 sub-samples per voxel put a ball of 524 voxels within 0.5 % of its volume.
+  SphereFrame frame;
+  frame.centres = {8.0, 8.0, 6.0};
+  frame.radii = {5.0};
+  SampleGrid grid;
+  grid.dims = {16, 16, 16};
+  const double ball = 4.0 / 3.0 * M_PI * 125.0;
+  for (const VoxelRule rule : {VoxelRule::centre, VoxelRule::half_volume}) {
+    const VoxelizedState rest = voxelize(frame, grid, 0.0, {rule, 0.0});
+    EXPECT_NEAR(rest.union_porosity, 1.0 - ball / 4096.0, 0.005 * ball / 4096.0);
+    const VoxelizedState pressed = voxelize(frame, grid, 0.25, {rule, 0.0});
+    EXPECT_EQ(pressed.image.nz(), 12);
+    EXPECT_NEAR(pressed.union_porosity, 1.0 - ball / 3072.0, 0.005 * ball / 3072.0);
+    // Either rule's image holds the ball's volume to within its surface voxels.
+    EXPECT_NEAR(double(rest.image.count_solid()), ball, 0.1 * ball) << to_string(rule);
+  }
+  // The half-volume rule counts a voxel by its part below the plate: with the plate at 15.6 (strain 0.025) the top
+  // layer keeps 2 of its 4 sub-sample levels, both in the spheres, so it is solid though the spheres fill only half
+  // of the whole voxel; and a radius-1/2 sphere at a voxel centre fills exactly half of the voxel's 64
+  // sub-samples, so it is pore under that rule and solid under the centre rule.
+  SphereFrame slab;
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 16; ++i) slab.centres.insert(slab.centres.end(), {i + 0.5, j + 0.5, 15.0}), slab.radii.push_back(1.2);
+  const VoxelizedState cut = voxelize(slab, grid, 0.025, {VoxelRule::half_volume, 0.0});
+  ASSERT_EQ(cut.image.nz(), 16);
+  EXPECT_EQ(cut.image.data[cut.image.index(5, 5, 15)], 1);
+  EXPECT_EQ(cut.image.data[cut.image.index(5, 5, 12)], 0);  // 2.5 below the centres: outside the spheres
+  SphereFrame small;
+  small.centres = {4.5, 4.5, 4.5};
+  small.radii = {0.5};
+  EXPECT_EQ(voxelize(small, grid, 0.0, {VoxelRule::half_volume, 0.0}).image.count_solid(), 0u);
+  EXPECT_EQ(voxelize(small, grid, 0.0, {VoxelRule::centre, 0.0}).image.count_solid(), 1u);
+  EXPECT_EQ(parse_voxel_rule("half_volume", "x"), VoxelRule::half_volume);
+  EXPECT_THROW(parse_voxel_rule("corner", "x"), InputError);
 }
 
 TEST(Voxelize, TheCompressedHeightKeepsTheLayersWhoseCentresLieBelowThePlate) {

@@ -16,7 +16,7 @@ nlohmann::json measure_deformed_states(const RunCase& c, const Sample& sample, c
   request.grid = properties::SampleGrid{{0, 0, 0}, sample.solid.dims};  // the image box the plates load (z = 0 to nz)
   request.image = &sample.solid;
   request.measure.only = properties::parse_property_list(c.properties.measure, "properties.measure");
-  request.sphere_growth = c.properties.sphere_growth;
+  request.voxelize = {properties::parse_voxel_rule(c.properties.voxel_rule, "properties.voxel_rule"), c.properties.sphere_growth};
   request.out_dir = out + "/properties";
   const properties::DeformedStates states = properties::measure_deformed_states(request);
   if (!states.lbm_not_converged.empty())

@@ -11,6 +11,7 @@
 
 #include "demfem/common/case_table.hpp"
 #include "demfem/properties/measure.hpp"
+#include "demfem/properties/voxelize.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
 
@@ -208,7 +209,9 @@ PropertiesSpec read_properties(const toml::table* table, const LoadingSpec& load
   properties::parse_property_list(spec.measure, r.name("measure"));  // checked before any model runs
   spec.sphere_growth = r.number("sphere_growth", 0);
   if (!(spec.sphere_growth >= 0 && spec.sphere_growth <= 0.49))
-    throw InputError("properties.sphere_growth must lie in [0, 0.49] (voxels; the rest state must stay the image)");
+    throw InputError("properties.sphere_growth must lie in [0, 0.49] (voxels)");
+  spec.voxel_rule = r.string("voxel_rule", spec.voxel_rule);
+  properties::parse_voxel_rule(spec.voxel_rule, r.name("voxel_rule"));  // checked before any model runs
   r.reject_unknown();
   return spec;
 }

@@ -20,7 +20,7 @@ struct DeformedStatesRequest {
   std::optional<SampleGrid> grid;               ///< default: the strain-0 frame's sphere extent (demfem voxelize's)
   const meshing::VoxelImage* image = nullptr;   ///< the model's source image: measured too, the second normalisation
   MeasureOptions measure;
-  double sphere_growth = 0;                     ///< voxels added to each radius (0 to 0.49)
+  VoxelizeOptions voxelize;                     ///< the voxel rule and the radii's growth
   std::string out_dir;                          ///< strain_S.mhd, properties.csv (long form), properties.json
 };
 

@@ -21,10 +21,44 @@ struct SampleGrid {
 };
 
 SampleGrid sample_grid(const SphereFrame& rest);
-/// The voxels of `grid` (height cut to the compressed sample at `strain`) whose centres lie in a sphere, its
-/// radius grown by `growth` (voxels; below 1/2 an image model's rest frame still gives its image, as its radii
-/// are floor(EDT) - 1/2, DESIGN.md §3.2).
-meshing::VoxelImage voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, double growth = 0);
+
+/// When a voxel of a deformed state is solid. Neither rule follows the mechanics at sub-voxel displacements
+/// (README, "Deformed states as images": at strain 0.005 on 50-60^3 crops the centre rule raised the porosity by
+/// 3-14 % and the half-volume rule moved it by -2.4 to +5.4 %, where the spheres' own union lost 0.2-0.9 %), so
+/// every state also reports the union's porosity, which needs no rule.
+enum class VoxelRule {
+  /// Its centre lies in a sphere (the rule; an image model's rest frame then gives its image voxel for
+  /// voxel). The default. Small motions uncover solid voxels long before they cover pore ones: the radii stop
+  /// half a voxel short of every pore centre.
+  centre,
+  /// More than half of its volume below the plate lies in the spheres (4^3 sub-samples per voxel). A radius-1/2
+  /// sphere fills exactly half of its voxel's sub-samples, so the smallest spheres of a model are pore under it.
+  half_volume,
+};
+VoxelRule parse_voxel_rule(const std::string& name, const std::string& where);
+std::string to_string(VoxelRule rule);
+/// What the rule, the compressed height and the union porosity mean, for the outputs.
+std::string voxel_rule_text(VoxelRule rule);
+inline constexpr const char* kCompressedHeightText =
+    "at strain e the image keeps the voxel layers whose centres lie below the top plate, lower z + (1 - e) height: "
+    "ceil((1 - e) nz - 1/2) layers";
+inline constexpr const char* kUnionPorosityText =
+    "the fraction of the box up to the top plate outside every sphere of the state (4^3 sub-samples per voxel): the "
+    "sphere model's own porosity, which no voxel rule shifts";
+
+struct VoxelizeOptions {
+  VoxelRule rule = VoxelRule::centre;
+  double growth = 0;  ///< voxels added to every radius (0 to 0.49)
+};
+
+struct VoxelizedState {
+  meshing::VoxelImage image;  ///< the grid's voxels, height cut to the compressed sample (compressed_layers)
+  /// The fraction of the compressed box (the grid up to the plate) outside every sphere: the sphere model's own
+  /// porosity, without a voxel rule (4^3 sub-samples per voxel).
+  double union_porosity = 0;
+};
+/// The state of `frame` at `strain` on `grid`, every radius grown by options.growth.
+VoxelizedState voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, const VoxelizeOptions& options);
 /// The number of voxel layers below the top plate at `strain`: centres under lower + (1 - strain) height.
 std::int64_t compressed_layers(const SampleGrid& grid, double strain);
 
