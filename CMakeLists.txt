@@ -70,6 +70,7 @@ if(DEMFEM_WITH_FEM)
   add_subdirectory(fem)
 endif()
 add_subdirectory(validation)
+add_subdirectory(study)
 add_subdirectory(apps)
 add_subdirectory(bench)
 

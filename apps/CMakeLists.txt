@@ -1,7 +1,7 @@
 # Thin executables: `demfem` (one subcommand per building block), `demfem-fem` (its mesh and fem commands,
 # the only ones that load CGAL, deal.II and PETSc; demfem hands them over by exec) and `validate`.
 add_executable(demfem demfem.cpp)
-target_link_libraries(demfem PRIVATE demfem_meshing demfem_dem demfem_properties CLI11::CLI11)
+target_link_libraries(demfem PRIVATE demfem_meshing demfem_dem demfem_properties demfem_study CLI11::CLI11)
 demfem_warnings(demfem)
 
 if(DEMFEM_WITH_FEM)

@@ -21,6 +21,7 @@
 #include "demfem/dem/cli.hpp"
 #include "demfem/meshing/cli.hpp"
 #include "demfem/properties/cli.hpp"
+#include "demfem/study/cli.hpp"
 #ifdef DEMFEM_WITH_FEM
 #include "demfem/fem/cli.hpp"
 #include "demfem/meshing/tets_cli.hpp"
@@ -68,6 +69,7 @@ int main(int argc, char** argv) {
     demfem::meshing::add_commands(app, exit_code);
     demfem::dem::add_commands(app, exit_code);
     demfem::properties::add_commands(app, exit_code);
+    demfem::study::add_commands(app, exit_code);
 #ifdef DEMFEM_WITH_FEM
     add_forwarded_command(app, "mesh", demfem::meshing::kMeshCommandSummary, "demfem-fem", argv[0]);
     add_forwarded_command(app, "fem", demfem::fem::kFemCommandSummary, "demfem-fem", argv[0]);

@@ -18,7 +18,7 @@ function(demfem_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${DEMFEM_TEST_TIMEOUT})
 endfunction()
 
-foreach(module common meshing dem properties validation cli fuzz install)
+foreach(module common meshing dem properties validation study cli fuzz install)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt")
     add_subdirectory(${module})
   endif()

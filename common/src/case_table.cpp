@@ -75,21 +75,22 @@ void TableReader::reject_unknown() const {
     if (!seen_.count(std::string(key.str()))) throw InputError(fmt::format("unknown key {}", name(std::string(key.str()))));
 }
 
-CaseDocument::CaseDocument(const std::string& path) : path_(path) {
-  if (!std::filesystem::exists(path)) throw InputError(fmt::format("case file {} does not exist", path));
+CaseDocument::CaseDocument(const std::string& path)
+    : CaseDocument(path,
+                   {"name", "description", "geometry", "spheres", "points", "loading", "tolerances", "section", "reference_check",
+                    "sweep", "crops", "quick", "dem", "fem", "mesh", "properties", "fracture", "stability"},
+                   "case") {}
+
+CaseDocument::CaseDocument(const std::string& path, const std::vector<std::string>& entries, const std::string& kind) : path_(path) {
+  if (!std::filesystem::exists(path)) throw InputError(fmt::format("{} file {} does not exist", kind, path));
   try {
     root_ = toml::parse_file(path);
   } catch (const toml::parse_error& e) {
     throw InputError(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
   }
-  static constexpr std::array<const char*, 18> kEntries = {"name",    "description", "geometry", "spheres", "points",
-                                                           "loading", "tolerances",  "section",  "reference_check",
-                                                           "sweep",   "crops",       "quick",    "dem",     "fem",
-                                                           "mesh",    "properties",  "fracture", "stability"};
   for (const auto& [key, node] : root_)
-    if (std::none_of(kEntries.begin(), kEntries.end(), [&](const char* k) { return key.str() == k; }))
-      throw InputError(fmt::format("{}: unknown table or key [{}] (a case file holds {})", path, key.str(),
-                                   fmt::join(kEntries.begin(), kEntries.end(), ", ")));
+    if (std::find(entries.begin(), entries.end(), key.str()) == entries.end())
+      throw InputError(fmt::format("{}: unknown table or key [{}] (a {} file holds {})", path, key.str(), kind, fmt::join(entries, ", ")));
 }
 
 const toml::table* CaseDocument::table(const std::string& name) const {

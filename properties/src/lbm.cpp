@@ -134,6 +134,8 @@ class AaLattice {
   }
   /// The incoming population d of cell c (valid after two_steps), as f, not as its deviation.
   double incoming(int d, std::size_t c) const { return double(f_[std::size_t(d) * lattice_.cells + c]) + weight(d); }
+  /// The same as its deviation from the rest weight, to read or to set (a start): the state after an odd step.
+  Real& deviation(int d, std::size_t c) { return f_[std::size_t(d) * lattice_.cells + c]; }
 
  private:
   /// Even step: every cell's populations are its own slots, contiguous across cells: one vector loop.
@@ -260,9 +262,29 @@ double balanced_tau(const PoreLattice& lattice, std::int64_t nx) {
   return std::clamp(0.5 + 3.0 * nu, 0.55, 1.0);
 }
 
+/// Sets every cell at a voxel that was fluid in `start` to its populations there; returns how many were.
+template <class Real>
+std::size_t warm_start(AaLattice<Real>& state, const PoreLattice& lattice, const meshing::VoxelImage& image, const LbmWarmStart& start) {
+  const std::int64_t nx = image.nx(), ny = image.ny();
+  if (start.dims[0] != nx || start.dims[1] != ny) return 0;
+  const std::size_t old_cells = start.voxel.size();
+  std::vector<std::int32_t> old_cell(std::size_t(nx * ny * start.dims[2]), -1);
+  for (std::size_t c = 0; c < old_cells; ++c) old_cell[std::size_t(start.voxel[c])] = std::int32_t(c);
+  std::size_t set = 0;
+  for (std::size_t c = 0; c < lattice.cells; ++c) {
+    // The same (x, y, z) in both images: the same index as long as z is inside the old one.
+    const std::int64_t v = lattice.voxel[c];
+    if (v / (nx * ny) >= start.dims[2] || old_cell[std::size_t(v)] < 0) continue;
+    const std::size_t old = std::size_t(old_cell[std::size_t(v)]);
+    for (int d = 0; d < kQ; ++d) state.deviation(d, c) = Real(start.deviation[std::size_t(d) * old_cells + old]);
+    ++set;
+  }
+  return set;
+}
+
 template <class Real>
 PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& options, const PoreLattice& lattice,
-                       const std::function<void(std::size_t, double)>& progress) {
+                       const std::function<void(std::size_t, double)>& progress, const LbmWarmStart* from, LbmWarmStart* end) {
   PermeabilityResult result;
   result.tau = options.tau > 0 ? options.tau : balanced_tau(lattice, image.nx());
   result.percolating_porosity = double(lattice.cells) / double(image.size());
@@ -271,6 +293,7 @@ PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& optio
   result.bytes_per_update = double(2 * kQ * sizeof(Real)) + 0.5 * double((kQ - 1) * sizeof(std::uint32_t));
   const double nu = (result.tau - 0.5) / 3.0;
   AaLattice<Real> state(lattice, Collision<Real>(result.tau, options.force));
+  if (from) result.warm_started = double(warm_start(state, lattice, image, *from)) / double(lattice.cells);
   double previous = std::numeric_limits<double>::quiet_NaN();
   const auto start = std::chrono::steady_clock::now();
   for (std::size_t s = 2; s <= options.max_steps; s += 2) {
@@ -295,6 +318,13 @@ PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& optio
     }
   }
   result.mflups = double(lattice.cells) * double(result.steps) / std::max(result.seconds, 1e-9) / 1e6;
+  if (end) {
+    end->dims = image.dims;
+    end->voxel = lattice.voxel;
+    end->deviation.resize(kQ * lattice.cells);
+    for (int d = 0; d < kQ; ++d)
+      for (std::size_t c = 0; c < lattice.cells; ++c) end->deviation[std::size_t(d) * lattice.cells + c] = float(state.deviation(d, c));
+  }
   return result;
 }
 
@@ -311,7 +341,8 @@ void LbmOptions::validate() const {
 }
 
 PermeabilityResult lbm_permeability(const meshing::VoxelImage& image, const LbmOptions& options,
-                                    const std::function<void(std::size_t, double)>& progress) {
+                                    const std::function<void(std::size_t, double)>& progress, const LbmWarmStart* start,
+                                    LbmWarmStart* end) {
   options.validate();
   const PoreLattice lattice = pore_lattice(image, options.periodic_sides);
   if (lattice.cells == 0) {
@@ -320,7 +351,8 @@ PermeabilityResult lbm_permeability(const meshing::VoxelImage& image, const LbmO
     result.converged = true;
     return result;
   }
-  return options.single_precision ? run<float>(image, options, lattice, progress) : run<double>(image, options, lattice, progress);
+  return options.single_precision ? run<float>(image, options, lattice, progress, start, end)
+                                  : run<double>(image, options, lattice, progress, start, end);
 }
 
 }  // namespace demfem::properties

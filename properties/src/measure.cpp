@@ -120,12 +120,16 @@ nlohmann::json measure_properties(const meshing::VoxelImage& image, const Measur
                         {"definition", "flood from the x = 0 face; sum over boxes of wet fraction x depth / sum of depths"}};
   }
   if (wanted("permeability")) {
-    const PermeabilityResult k = lbm_permeability(image, lbm, [](std::size_t step, double value) {
-      if (step % 1000 == 0) std::cout << fmt::format("lbm: step {}, k = {:.6g} voxel^2\n", step, value) << std::flush;
-    });
+    const bool progress = options.progress;
+    const PermeabilityResult k = lbm_permeability(
+        image, lbm,
+        [progress](std::size_t step, double value) {
+          if (progress && step % 1000 == 0) std::cout << fmt::format("lbm: step {}, k = {:.6g} voxel^2\n", step, value) << std::flush;
+        },
+        options.lbm_start, options.lbm_end);
     const bool percolates = k.percolating_porosity > 0;
     if (!field_prefix.empty() && percolates) write_velocity_field(field_prefix, image, k.velocity);
-    if (!percolates)
+    if (!percolates && progress)
       std::cout << "lbm: no pore path joins the x = 0 and x = " << image.nx() - 1
                 << " faces: permeability 0, tortuosity undefined\n";
     const double dx = image.voxel_size_m;
@@ -149,6 +153,7 @@ nlohmann::json measure_properties(const meshing::VoxelImage& image, const Measur
                 {"precision", lbm.single_precision ? "single" : "double"},
                 {"side_faces", lbm.periodic_sides ? "periodic" : "bounce-back walls"},
                 {"steps", k.steps},
+                {"warm_started_cells", k.warm_started},
                 {"converged", k.converged},
                 {"relative_change", k.relative_change},
                 {"flux_nonuniformity", k.flux_nonuniformity},

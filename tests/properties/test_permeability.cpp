@@ -97,6 +97,27 @@ TEST(LbmPermeability, SinglePrecisionPopulationsAgreeWithDouble) {
   EXPECT_NEAR(a.tortuosity, b.tortuosity, 1e-4 * b.tortuosity);
 }
 
+TEST(LbmPermeability, AWarmStartReachesTheSameFlowInFewerSteps) {
+  // The steady flow does not depend on where the run starts: from the flow of a nearby pore space (the same pack
+  // with a few more balls, as a compressed DEM state is to the one before it) it gets there sooner; a start from
+  // the flow of the same image is steady at once.
+  const meshing::VoxelImage before = random_pack(24, 5, 1.5, 3.5, 200);
+  const meshing::VoxelImage after = random_pack(24, 5, 1.5, 3.5, 206);
+  ASSERT_NE(before.data, after.data);
+  LbmWarmStart flow, again;
+  const PermeabilityResult first = lbm_permeability(before, {}, {}, nullptr, &flow);
+  const PermeabilityResult cold = lbm_permeability(after);
+  const PermeabilityResult warm = lbm_permeability(after, {}, {}, &flow, &again);
+  ASSERT_TRUE(first.converged && cold.converged && warm.converged);
+  EXPECT_GT(warm.warm_started, 0.9);
+  EXPECT_LT(warm.steps, cold.steps / 2) << cold.steps;
+  EXPECT_NEAR(warm.permeability, cold.permeability, 1e-4 * cold.permeability);
+  EXPECT_NEAR(warm.tortuosity, cold.tortuosity, 1e-4 * cold.tortuosity);
+  const PermeabilityResult steady = lbm_permeability(after, {}, {}, &again);
+  EXPECT_EQ(steady.steps, LbmOptions{}.check_every * 2);  // the first check has no change to compare yet
+  EXPECT_NEAR(steady.permeability, warm.permeability, 1e-5 * warm.permeability);  // within what the stop allows
+}
+
 TEST(LbmPermeability, DoesNotDependOnTheThreadCount) {
   const meshing::VoxelImage image = random_pack(20, 11);
   const int threads = omp_get_max_threads();

@@ -15,6 +15,7 @@ nlohmann::json measure_deformed_states(const RunCase& c, const Sample& sample, c
   request.strains = c.properties.strains;
   request.grid = properties::SampleGrid{{0, 0, 0}, sample.solid.dims};  // the image box the plates load (z = 0 to nz)
   request.image = &sample.solid;
+  request.voxel_size_m = sample.solid.voxel_size_m;
   request.measure.only = properties::parse_property_list(c.properties.measure, "properties.measure");
   request.voxelize = {properties::parse_voxel_rule(c.properties.voxel_rule, "properties.voxel_rule"), c.properties.sphere_growth};
   request.out_dir = out + "/properties";

@@ -68,10 +68,16 @@ void write_resolved_case(const std::string& case_path, bool quick, const std::ve
   } catch (const toml::parse_error& e) {
     throw InputError(fmt::format("{}:{}: {}", case_path, e.source().begin.line, e.description()));
   }
-  // Paths in the case are relative to the case file; the resolved file lives elsewhere.
-  if (toml::table* geometry = root["geometry"].as_table())
-    if (auto path = (*geometry)["path"].value<std::string>(); path && fs::path(*path).is_relative())
-      geometry->insert_or_assign("path", fs::absolute(fs::path(case_path).parent_path() / *path).lexically_normal().string());
+  // Paths in the case are relative to the case file; the resolved file lives elsewhere. A case's image is
+  // [geometry] path, a study's rocks are [rocks.NAME] path.
+  const auto make_absolute = [&](toml::table* table) {
+    if (!table) return;
+    if (auto path = (*table)["path"].value<std::string>(); path && fs::path(*path).is_relative())
+      table->insert_or_assign("path", fs::absolute(fs::path(case_path).parent_path() / *path).lexically_normal().string());
+  };
+  make_absolute(root["geometry"].as_table());
+  if (toml::table* rocks = root["rocks"].as_table())
+    for (auto& [name, rock] : *rocks) make_absolute(rock.as_table());
   if (quick && !root.get("quick"))
     throw InputError(fmt::format("{}: --quick needs a [quick] table in the case (what a quick run changes)", case_path));
   if (const toml::node* quick_node = root.get("quick")) {

@@ -50,6 +50,8 @@ class CaseDocument {
  public:
   /// Throws InputError "path:line: what" for a file that is missing or not TOML, or names an unknown entry.
   explicit CaseDocument(const std::string& path);
+  /// The same for a file of another kind (a study) that may hold only `entries`; `kind` names it in messages.
+  CaseDocument(const std::string& path, const std::vector<std::string>& entries, const std::string& kind);
   const std::string& path() const { return path_; }
   const toml::table& root() const { return root_; }
   /// The table `name`: nullptr when absent, an InputError when the entry is no table.

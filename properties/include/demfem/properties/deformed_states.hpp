@@ -21,6 +21,7 @@ struct DeformedStatesRequest {
   const meshing::VoxelImage* image = nullptr;   ///< the model's source image: measured too, the second normalisation
   MeasureOptions measure;
   VoxelizeOptions voxelize;                     ///< the voxel rule and the radii's growth
+  double voxel_size_m = 0;                      ///< the states' voxel edge (permeability in m^2); 0: unknown
   std::string out_dir;                          ///< strain_S.mhd, properties.csv (long form), properties.json
 };
 

@@ -17,6 +17,9 @@ struct MeasureOptions {
   std::size_t correlation_range = 50;  ///< largest r of S2 (voxels)
   LbmOptions lbm;
   std::string field_prefix;            ///< non-empty: the LBM velocity as PREFIX.vti, PREFIX_section.csv/.png
+  bool progress = true;                ///< the LBM's progress lines on the terminal
+  const LbmWarmStart* lbm_start = nullptr;  ///< the LBM starts from these populations (lbm_permeability)
+  LbmWarmStart* lbm_end = nullptr;          ///< ... and leaves its final ones here
 };
 
 /// porosity, specific_surface_area, characteristic_lengths, lacunarity, fractal_dimension, succolarity, permeability.

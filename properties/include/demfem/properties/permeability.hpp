@@ -38,11 +38,23 @@ struct PermeabilityResult {
   double bytes_per_update = 0;       ///< memory traffic per fluid-cell update of the kernel (populations and links)
   double bytes_per_cell = 0;         ///< memory held per fluid cell
   std::vector<double> velocity;      ///< with keep_velocity: u (3 per image voxel, x fastest), 0 where no flow
+  double warm_started = 0;           ///< the fraction of the cells that started from a given state's populations
+};
+
+/// The populations at the end of a run, to start a run on a nearby pore space from (the DEM state at the next
+/// strain): the steady flow is the same from any start, and a start near it settles in fewer steps.
+struct LbmWarmStart {
+  meshing::Dims dims{0, 0, 0};
+  std::vector<std::int64_t> voxel;  ///< image index of each cell
+  std::vector<float> deviation;     ///< 19 x cells (direction-major): incoming populations minus the rest weights
 };
 
 /// Runs the LBM to steady state; `progress` (when given) is called at every check with the step and k. A pore
 /// space that does not join the x faces has k = 0 and no flow (tortuosity NaN), without iterating.
+/// With `start`, a cell at a voxel (same x, y, z) that was fluid there starts from its populations, the others from
+/// rest (images of the same nx, ny; a shorter or taller nz is fine); with `end`, the final populations are kept.
 PermeabilityResult lbm_permeability(const meshing::VoxelImage& image, const LbmOptions& options = {},
-                                    const std::function<void(std::size_t, double)>& progress = {});
+                                    const std::function<void(std::size_t, double)>& progress = {},
+                                    const LbmWarmStart* start = nullptr, LbmWarmStart* end = nullptr);
 
 }  // namespace demfem::properties

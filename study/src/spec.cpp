@@ -1,0 +1,134 @@
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include <fmt/format.h>
+
+#include "demfem/common/case_table.hpp"
+#include "demfem/common/error.hpp"
+#include "demfem/properties/measure.hpp"
+#include "demfem/study/study.hpp"
+
+namespace demfem::study {
+namespace {
+
+meshing::Dims read_dims(TableReader& r) {
+  const std::vector<double> d = r.numbers("dims");
+  if (d.empty()) return {0, 0, 0};
+  if (d.size() != 3 || std::any_of(d.begin(), d.end(), [](double v) { return !(v >= 1 && v <= 1e6) || v != std::floor(v); }))
+    throw InputError(fmt::format("{} must be three whole numbers of voxels (1 to 1e6)", r.name("dims")));
+  return {std::int64_t(d[0]), std::int64_t(d[1]), std::int64_t(d[2])};
+}
+
+}  // namespace
+
+StudySpec read_study(const std::string& path) {
+  const CaseDocument document(path, {"name", "description", "rocks", "subvolumes", "loading", "spheres", "dem", "properties", "quick"},
+                              "study");
+  StudySpec spec;
+  spec.source = path;
+  TableReader top(document.root(), "");
+  spec.name = top.string("name", std::filesystem::path(path).stem().string());
+  top.string("description", "");
+  for (const char* table : {"rocks", "subvolumes", "loading", "spheres", "dem", "properties", "quick"}) top.find(table);
+  top.reject_unknown();
+
+  const toml::table* rocks = document.table("rocks");
+  if (!rocks || rocks->empty()) throw InputError(fmt::format("{}: [rocks.NAME] tables name the rocks of the study (path, dims)", path));
+  TableReader rock_tables(*rocks, "rocks");
+  for (const std::string& name : rock_tables.keys()) {
+    const toml::table* t = rock_tables.table(name);
+    if (!t) throw InputError(fmt::format("{}: rocks.{} must be a table (path, dims, voxel_size)", path, name));
+    TableReader r(*t, "rocks." + name);
+    RockSpec rock;
+    rock.name = name;
+    rock.path = r.string("path", "");
+    if (rock.path.empty()) throw InputError(fmt::format("{}: rocks.{}.path is missing", path, name));
+    rock.dims = read_dims(r);
+    rock.voxel_size_m = r.number("voxel_size", 0);
+    if (rock.voxel_size_m < 0) throw InputError(fmt::format("rocks.{}.voxel_size must be positive (metres) or 0 (unknown)", name));
+    r.reject_unknown();
+    spec.rocks.push_back(rock);
+  }
+
+  if (const toml::table* t = document.table("subvolumes")) {
+    TableReader r(*t, "subvolumes");
+    spec.size = r.integer("size", spec.size, 8, 100000);
+    spec.count = int(r.integer("count", spec.count, 1, 1000000));
+    spec.seed = std::uint64_t(r.integer("seed", std::int64_t(spec.seed), 0, std::numeric_limits<std::int64_t>::max()));
+    r.reject_unknown();
+  }
+  spec.strains = {0.005, 0.01, 0.015, 0.02, 0.025, 0.03};  // the paper's nominal strains (§5)
+  if (const toml::table* t = document.table("loading")) {
+    TableReader r(*t, "loading");
+    if (r.find("strains")) spec.strains = r.numbers("strains");
+    r.reject_unknown();
+  }
+  if (spec.strains.empty()) throw InputError("loading.strains is empty");
+  for (std::size_t i = 0; i < spec.strains.size(); ++i) {
+    if (!(spec.strains[i] > 0 && spec.strains[i] < 0.5))
+      throw InputError(fmt::format("loading.strains: {} is not a strain in (0, 0.5) (strain 0 is always measured)", spec.strains[i]));
+    if (i > 0 && spec.strains[i] <= spec.strains[i - 1]) throw InputError("loading.strains must increase");
+  }
+  if (const toml::table* t = document.table("spheres")) {
+    TableReader r(*t, "spheres");
+    spec.spheres_per_solid_voxel = r.number("auto_spheres_per_solid_voxel", spec.spheres_per_solid_voxel);
+    if (!(spec.spheres_per_solid_voxel > 0 && spec.spheres_per_solid_voxel <= 1))
+      throw InputError("spheres.auto_spheres_per_solid_voxel must lie in (0, 1]");
+    if (r.has("eps") || r.has("r_max") || r.has("r_min")) {
+      if (r.has("auto_spheres_per_solid_voxel"))
+        throw InputError("[spheres] gives either auto_spheres_per_solid_voxel (the auto model) or eps, r_max, r_min, not both");
+      meshing::SphereModelParams p;
+      p.eps = r.number("eps", 0.9);
+      if (r.has("r_max")) p.r_max = r.number("r_max", 0);
+      if (r.has("r_min")) p.r_min = r.number("r_min", 0);
+      p.validate();
+      spec.spheres = p;
+    }
+    r.reject_unknown();
+  }
+  dem::read_dem_table(spec.dem, document);
+  spec.dem.engine.validate();
+  spec.dem.compression.validate();
+  if (const toml::table* t = document.table("properties")) {
+    TableReader r(*t, "properties");
+    spec.measure = r.string("measure", "");
+    spec.voxelize.rule = properties::parse_voxel_rule(r.string("voxel_rule", to_string(spec.voxelize.rule)), r.name("voxel_rule"));
+    spec.voxelize.growth = r.number("sphere_growth", 0);
+    if (!(spec.voxelize.growth >= 0 && spec.voxelize.growth <= 0.49))
+      throw InputError("properties.sphere_growth must lie in [0, 0.49] (voxels)");
+    r.reject_unknown();
+  }
+  properties::parse_property_list(spec.measure, "properties.measure");
+  // Every rock is read once here: a missing or mis-sized image, or one smaller than a subvolume, stops the study
+  // before its first sample.
+  for (RockSpec& rock : spec.rocks) {
+    meshing::ReadOptions read;
+    if (rock.dims[0] > 0) read.dims = rock.dims;
+    const meshing::VoxelImage image = meshing::read_image(rock.path, read);
+    rock.dims = image.dims;
+    if (rock.voxel_size_m == 0) rock.voxel_size_m = image.voxel_size_m;
+    for (int a = 0; a < 3; ++a)
+      if (image.dims[a] < spec.size)
+        throw InputError(fmt::format("rocks.{}: the image ({} x {} x {}) is smaller than subvolumes.size = {}", rock.name, image.dims[0],
+                                     image.dims[1], image.dims[2], spec.size));
+  }
+  return spec;
+}
+
+std::vector<SampleSpec> draw_samples(const StudySpec& spec) {
+  // A plain modulo of a 64-bit Mersenne twister, as validate --crops: the same seed gives the same subvolumes with
+  // every standard library.
+  std::mt19937_64 rng(spec.seed);
+  std::vector<SampleSpec> samples(std::size_t(spec.count));
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    SampleSpec& s = samples[i];
+    s.id = fmt::format("s{:04d}", i);
+    s.rock = i % spec.rocks.size();
+    for (int a = 0; a < 3; ++a) s.origin[a] = std::int64_t(rng() % std::uint64_t(spec.rocks[s.rock].dims[a] - spec.size + 1));
+  }
+  return samples;
+}
+
+}  // namespace demfem::study

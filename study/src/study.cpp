@@ -1,0 +1,255 @@
+#include "demfem/study/study.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <thread>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include <fmt/format.h>
+
+#include "demfem/common/data_files.hpp"
+#include "demfem/common/error.hpp"
+#include "demfem/common/run_info.hpp"
+#include "demfem/dem/compression.hpp"
+#include "demfem/meshing/solid_cleaning.hpp"
+#include "demfem/meshing/solid_network.hpp"
+#include "demfem/meshing/sphere_model.hpp"
+#include "demfem/meshing/sphere_report.hpp"
+#include "demfem/properties/deformed_states.hpp"
+#include "demfem/properties/measure.hpp"
+
+namespace demfem::study {
+namespace fs = std::filesystem;
+namespace {
+
+/// Writes `json` to `path` through a temporary file and a rename, so that a result file is whole or absent.
+void write_json_atomically(const fs::path& path, const nlohmann::json& json) {
+  const fs::path partial = path.string() + ".partial";
+  write_json(partial.string(), json);
+  fs::rename(partial, path);
+}
+
+/// One subvolume through the whole chain; its result JSON (written by the caller). Runs on one thread.
+nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock, const SampleSpec& sample, const fs::path& dir) {
+  const double t0 = wall_seconds();
+  fs::remove_all(dir);  // what an interrupted attempt left
+  fs::create_directories(dir);
+  meshing::Crop crop;
+  crop.origin = {sample.origin[0], sample.origin[1], sample.origin[2]};
+  crop.size = {spec.size, spec.size, spec.size};
+  // The solid that connects the loaded faces (the rule validate's models share); a subvolume without one is a
+  // failed sample with that reason.
+  const meshing::CleanedSolid cleaned = meshing::clean_solid(meshing::crop_image(rock, crop));
+  const meshing::VoxelImage& solid = cleaned.image;
+  const meshing::SphereModelParams model =
+      spec.spheres ? *spec.spheres : meshing::choose_sphere_model(solid, spec.spheres_per_solid_voxel, meshing::OutsideIs::kVoid).params;
+  const meshing::FidelityOptions fidelity{1'000'000, spec.seed};
+  const meshing::SphereRun spheres = meshing::run_sphere_model(solid, model, fidelity);
+
+  dem::CompressionRequest request;
+  request.spheres = spheres.spheres;
+  request.params = spec.dem;
+  if (request.params.engine.bond_rule == dem::BondRule::kSolidNeck)
+    request.network = meshing::solid_network(solid, meshing::partition_solid(solid, spheres.spheres));
+  request.params.compression.bottom_wall = 0.0;
+  request.params.compression.top_wall = double(solid.dims[2]);
+  request.target_strain = spec.strains.back();
+  request.record_strains = spec.strains;
+  request.out_dir = (dir / "dem").string();
+  request.progress = false;
+  dem::CompressionRun run(request);
+  run.run();
+  run.write_outputs();
+  const double dem_s = wall_seconds() - t0;
+
+  properties::DeformedStatesRequest states;
+  states.dem_dir = request.out_dir;
+  states.strains = spec.strains;
+  states.grid = properties::SampleGrid{{0, 0, 0}, solid.dims};
+  states.measure.only = properties::parse_property_list(spec.measure, "properties.measure");
+  states.voxelize = spec.voxelize;
+  states.voxel_size_m = spec.rocks[sample.rock].voxel_size_m;
+  states.measure.progress = false;  // samples run side by side: the study prints one line per sample
+  states.out_dir = (dir / "properties").string();
+  const properties::DeformedStates measured = properties::measure_deformed_states(states);
+
+  const nlohmann::json props = read_json((dir / "properties" / "properties.json").string());
+  nlohmann::json rows = nlohmann::json::array();
+  nlohmann::json rest;
+  for (const nlohmann::json& state : props["states"]) {
+    const double strain = state["strain"].get<double>();
+    nlohmann::json values = {{"porosity_of_sphere_union", state["porosity_of_sphere_union"]}};
+    for (const std::string& key : properties::scalar_property_keys())
+      if (state["properties"].contains(key) && state["properties"][key]["value"].is_number())
+        values[key] = state["properties"][key]["value"];
+    if (strain == 0.0) rest = values;
+    for (const auto& [key, value] : values.items()) {
+      const double v = value.get<double>();
+      const double r = rest.contains(key) ? rest[key].get<double>() : std::nan("");
+      rows.push_back({{"strain", strain}, {"property", key}, {"value", v}, {"normalised", r != 0 ? nlohmann::json(v / r) : nlohmann::json(nullptr)}});
+    }
+  }
+  const nlohmann::json summary = run.summary();
+  return {{"id", sample.id},
+          {"rock", spec.rocks[sample.rock].name},
+          {"origin", sample.origin},
+          {"size", spec.size},
+          {"status", "complete"},
+          {"solid_fraction", double(solid.count_solid()) / double(solid.size())},
+          {"spheres", {{"auto", !spec.spheres},
+                       {"eps", model.eps},
+                       {"r_max", model.r_max ? nlohmann::json(*model.r_max) : nlohmann::json(nullptr)},
+                       {"r_min", model.r_min ? nlohmann::json(*model.r_min) : nlohmann::json(nullptr)},
+                       {"count", spheres.spheres.size()},
+                       {"volume_loss", spheres.volume_loss.value},
+                       {"iou", spheres.agreement.iou}}},
+          {"dem", {{"bonds", summary["bonds"]}, {"steps", summary["steps"]}, {"modulus", summary["modulus"]},
+                   {"records_not_in_equilibrium", summary.value("records_not_in_equilibrium", 0)}}},
+          {"lbm_not_converged_at_strains", measured.lbm_not_converged},
+          {"rows", rows},
+          {"wall_s", {{"dem", dem_s}, {"total", wall_seconds() - t0}}}};
+}
+
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const std::size_t rank = std::size_t(std::ceil(q * double(v.size())));
+  return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
+}
+
+/// study.csv (long form), study.json (per property and strain: count, mean, median, bounds) from every complete
+/// sample in OUT, and the figures drawn from the CSV.
+void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, const fs::path& out, const StudyProgress& progress) {
+  std::ofstream csv(out / "study.csv.partial");
+  csv << "sample,rock,origin_x,origin_y,origin_z,strain,property,value,normalised\n";
+  std::map<std::pair<std::string, double>, std::vector<std::pair<double, double>>> by_property;
+  nlohmann::json failed = nlohmann::json::array();
+  for (const SampleSpec& s : samples) {
+    const fs::path result = out / "samples" / s.id / "result.json";
+    if (!fs::exists(result)) continue;
+    const nlohmann::json r = read_json(result.string());
+    if (r["status"] != "complete") {
+      failed.push_back({{"sample", s.id}, {"reason", r["reason"]}});
+      continue;
+    }
+    for (const nlohmann::json& row : r["rows"]) {
+      const double strain = row["strain"].get<double>(), value = row["value"].get<double>();
+      const double normalised = row["normalised"].is_number() ? row["normalised"].get<double>() : std::nan("");
+      csv << fmt::format("{},{},{},{},{},{},{},{:.9g},{}\n", s.id, r["rock"].get<std::string>(), s.origin[0], s.origin[1], s.origin[2], strain,
+                         row["property"].get<std::string>(), value, std::isfinite(normalised) ? fmt::format("{:.9g}", normalised) : "");
+      by_property[{row["property"].get<std::string>(), strain}].push_back({value, normalised});
+    }
+  }
+  csv.close();
+  if (!csv) throw RunError(fmt::format("cannot write {}", (out / "study.csv").string()));
+  fs::rename(out / "study.csv.partial", out / "study.csv");
+  nlohmann::json stats = nlohmann::json::object();
+  for (const auto& [key, values] : by_property) {
+    std::vector<double> v, n;
+    for (const auto& [value, normalised] : values) {
+      v.push_back(value);
+      if (std::isfinite(normalised)) n.push_back(normalised);
+    }
+    const auto summary = [](const std::vector<double>& x) -> nlohmann::json {
+      if (x.empty()) return nullptr;
+      double mean = 0;
+      for (double e : x) mean += e / double(x.size());
+      return {{"mean", mean}, {"median", quantile(x, 0.5)}, {"lower", quantile(x, 0.0)}, {"upper", quantile(x, 1.0)},
+              {"p10", quantile(x, 0.1)}, {"p90", quantile(x, 0.9)}};
+    };
+    stats[key.first].push_back({{"strain", key.second}, {"samples", v.size()}, {"value", summary(v)}, {"normalised", summary(n)}});
+  }
+  nlohmann::json study = run_info();
+  study["study"] = spec.name;
+  study["source"] = spec.source;
+  study["samples"] = {{"total", samples.size()},
+                      {"complete", int(samples.size()) - progress.missing - progress.failed},
+                      {"missing", progress.missing},
+                      {"failed", failed}};
+  study["normalised"] = "each sample's value over its own strain-0 state (the sphere model at rest), as the paper normalises";
+  study["bounds"] = "lower and upper are the smallest and largest sample; p10 and p90 the nearest-rank deciles";
+  study["properties"] = stats;
+  write_json_atomically(out / "study.json", study);
+  fs::create_directories(out / "figures");
+  draw_plot("plot_study.py", {(out / "study.csv").string(), (out / "figures").string()});
+}
+
+}  // namespace
+
+StudyProgress run_study(const StudySpec& spec, const RunOptions& options) {
+  if (options.shard < 1 || options.shards < 1 || options.shard > options.shards)
+    throw InputError(fmt::format("--shard {}/{}: K must lie in 1..N", options.shard, options.shards));
+  const fs::path out = options.out;
+  fs::create_directories(out / "samples");
+  const std::vector<SampleSpec> samples = draw_samples(spec);
+  std::vector<meshing::VoxelImage> rocks;
+  for (const RockSpec& rock : spec.rocks) {
+    meshing::ReadOptions read;
+    read.dims = rock.dims;
+    rocks.push_back(meshing::read_image(rock.path, read));
+  }
+  std::vector<const SampleSpec*> todo;
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    if (int(i % std::size_t(options.shards)) == options.shard - 1 && !fs::exists(out / "samples" / samples[i].id / "result.json"))
+      todo.push_back(&samples[i]);
+  const int jobs = std::max(1, std::min<int>(options.jobs > 0 ? options.jobs : int(std::thread::hardware_concurrency()), int(todo.size())));
+  if (options.progress)
+    std::cout << fmt::format("study {}: {} samples of {}^3, {} to run in this shard ({}/{}), {} at a time\n", spec.name, samples.size(),
+                             spec.size, todo.size(), options.shard, options.shards, jobs)
+              << std::flush;
+  std::atomic<std::size_t> next{0}, done{0};
+  std::mutex report;
+  const double t0 = wall_seconds();
+  const auto worker = [&] {
+#ifdef _OPENMP
+    omp_set_num_threads(1);  // one sample per core; each result is the same for any thread count
+#endif
+    for (std::size_t k; (k = next++) < todo.size();) {
+      const SampleSpec& s = *todo[k];
+      const fs::path dir = out / "samples" / s.id;
+      nlohmann::json result;
+      try {
+        result = run_sample(spec, rocks[s.rock], s, dir);
+      } catch (const std::exception& e) {
+        // Recorded with its reason (a subvolume without a solid that spans it, a DEM that blew up, ...); the
+        // study goes on.
+        result = {{"id", s.id}, {"rock", spec.rocks[s.rock].name}, {"origin", s.origin}, {"status", "failed"}, {"reason", e.what()}};
+      }
+      write_json_atomically(dir / "result.json", result);
+      const std::size_t n = ++done;
+      if (options.progress) {
+        const std::lock_guard<std::mutex> lock(report);
+        const double elapsed = wall_seconds() - t0, rate = double(n) / elapsed;
+        std::cout << fmt::format("study: {} / {} samples ({} {}), {:.1f} s per sample, about {:.0f} s left\n", n, todo.size(), s.id,
+                                 result["status"].get<std::string>(), elapsed / double(n) * jobs, double(todo.size() - n) / rate)
+                  << std::flush;
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < jobs; ++j) threads.emplace_back(worker);
+  for (std::thread& t : threads) t.join();
+
+  StudyProgress progress;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const fs::path result = out / "samples" / samples[i].id / "result.json";
+    if (!fs::exists(result)) {
+      ++progress.missing;
+    } else if (read_json(result.string())["status"] != "complete") {
+      ++progress.failed;
+      if (int(i % std::size_t(options.shards)) == options.shard - 1) progress.failed_here.push_back(samples[i].id);
+    }
+  }
+  aggregate(spec, samples, out, progress);
+  return progress;
+}
+
+}  // namespace demfem::study

@@ -1,0 +1,145 @@
+// `demfem study` (issue 17) end to end on the shipped quick study (four 40^3 subvolumes of the 100^3 Berea crop,
+// two strains): the long-form CSV and its normalisation, the figures, a resumed run that repeats nothing, two
+// shards that together give the one-shard study, and the refusals and failures a user meets.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "demfem/common/run_info.hpp"
+#include "support/run_command.hpp"
+#include "support/scratch_dir.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using demfem::testing::run_command;
+
+std::string study(const std::string& args) { return std::string(DEMFEM_BINARY) + " study " + args + " --quiet"; }
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::vector<std::vector<std::string>> csv_rows(const fs::path& path) {
+  std::ifstream in(path);
+  std::vector<std::vector<std::string>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::stringstream cells_of(line);
+    for (std::string cell; std::getline(cells_of, cell, ',');) cells.push_back(cell);
+    if (!line.empty() && line.back() == ',') cells.push_back("");
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+TEST(Study, QuickStudyWritesTheLongFormTableResumesAndShards) {
+  const fs::path dir = demfem::testing::scratch_dir();
+  const std::string quick = std::string(DEMFEM_CASES_DIR) + "/studies/study_quick.toml";
+  const auto run = run_command(study(quick + " --out " + (dir / "one").string()));
+  ASSERT_EQ(run.status, 0) << run.output;
+
+  const auto rows = csv_rows(dir / "one" / "study.csv");
+  ASSERT_FALSE(rows.empty());
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"sample", "rock", "origin_x", "origin_y", "origin_z", "strain", "property", "value",
+                                                "normalised"}));
+  std::set<std::string> samples, properties;
+  std::map<std::string, int> per_strain;
+  for (std::size_t r = 1; r < rows.size(); ++r) {
+    ASSERT_EQ(rows[r].size(), 9u) << r;
+    samples.insert(rows[r][0]);
+    properties.insert(rows[r][6]);
+    ++per_strain[rows[r][5]];
+    // Each sample is normalised by its own strain-0 state: exactly 1 there.
+    if (rows[r][5] == "0") {
+      EXPECT_EQ(rows[r][8], "1") << rows[r][0] << " " << rows[r][6];
+    }
+  }
+  EXPECT_EQ(samples.size(), 4u);
+  for (const char* p : {"porosity", "porosity_of_sphere_union", "specific_surface_area", "permeability_voxel2"})
+    EXPECT_TRUE(properties.count(p)) << p;
+  EXPECT_EQ(per_strain.size(), 3u);  // 0 and the study's two strains
+  EXPECT_EQ(per_strain["0"], per_strain["0.02"]);
+  for (const char* figure : {"porosity.png", "permeability_voxel2.png", "porosity_of_sphere_union.png"})
+    EXPECT_TRUE(fs::exists(dir / "one" / "figures" / figure)) << figure;
+  const nlohmann::json summary = demfem::read_json((dir / "one" / "study.json").string());
+  EXPECT_EQ(summary["samples"]["complete"], 4);
+  const nlohmann::json& porosity = summary["properties"]["porosity"];
+  ASSERT_EQ(porosity.size(), 3u);
+  EXPECT_EQ(porosity[0]["normalised"]["mean"], 1.0);
+  EXPECT_LE(porosity[2]["value"]["lower"].get<double>(), porosity[2]["value"]["median"].get<double>());
+  EXPECT_LE(porosity[2]["value"]["median"].get<double>(), porosity[2]["value"]["upper"].get<double>());
+
+  // A rerun into the same folder repeats no sample and writes the same table.
+  const fs::path result = dir / "one" / "samples" / "s0000" / "result.json";
+  const auto written = fs::last_write_time(result);
+  const std::string table = read_text(dir / "one" / "study.csv");
+  const auto again = run_command(study(quick + " --out " + (dir / "one").string()));
+  ASSERT_EQ(again.status, 0) << again.output;
+  EXPECT_EQ(fs::last_write_time(result), written);
+  EXPECT_EQ(read_text(dir / "one" / "study.csv"), table);
+
+  // Two shards into one folder: the first leaves the second's samples to run (exit 0: its own are done), and
+  // together they are the one-shard study, sample for sample.
+  const auto first = run_command(study(quick + " --out " + (dir / "two").string() + " --shard 1/2"));
+  ASSERT_EQ(first.status, 0) << first.output;
+  EXPECT_EQ(demfem::read_json((dir / "two" / "study.json").string())["samples"]["missing"], 2);
+  const auto second = run_command(study(quick + " --out " + (dir / "two").string() + " --shard 2/2 --jobs 1"));
+  ASSERT_EQ(second.status, 0) << second.output;
+  EXPECT_EQ(read_text(dir / "two" / "study.csv"), table);
+
+  // Another study into a folder that holds this one's samples is refused.
+  const auto other = run_command(study(quick + " --out " + (dir / "one").string() + " --set subvolumes.count=5"));
+  EXPECT_EQ(other.status, 2) << other.output;
+  EXPECT_NE(other.output.find("holds another study's samples"), std::string::npos) << other.output;
+}
+
+TEST(Study, BadStudiesAreRefusedBeforeAnythingIsWrittenAndAFailedSampleSaysWhy) {
+  const fs::path dir = demfem::testing::scratch_dir();
+  const auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream((dir / name).string()) << text;
+    return (dir / name).string();
+  };
+  // Solid only in the lower half of a 24^3 rock: no subvolume has solid that joins the loaded faces.
+  std::string bytes(24 * 24 * 24, '\0');
+  for (std::size_t v = 0; v < bytes.size() / 2; ++v) bytes[v] = 1;
+  std::ofstream((dir / "half.raw").string(), std::ios::binary) << bytes;
+  const std::string rock = "[rocks.half]\npath = \"half.raw\"\ndims = [24, 24, 24]\n[subvolumes]\nsize = 20\ncount = 2\n";
+  const auto failed = run_command(study(write("half.toml", rock) + " --out " + (dir / "half").string()));
+  EXPECT_EQ(failed.status, 3) << failed.output;
+  EXPECT_NE(failed.output.find("failed"), std::string::npos) << failed.output;
+  const nlohmann::json result = demfem::read_json((dir / "half" / "samples" / "s0000" / "result.json").string());
+  EXPECT_EQ(result["status"], "failed");
+  EXPECT_NE(result["reason"].get<std::string>().find("loaded faces"), std::string::npos) << result.dump();
+  EXPECT_EQ(demfem::read_json((dir / "half" / "study.json").string())["samples"]["failed"].size(), 2u);
+
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"[rocks.gone]\npath = \"gone.raw\"\ndims = [24, 24, 24]\n", "gone.raw"},
+      {rock + "[loading]\nstrains = [0.02, 0.01]\n", "increase"},
+      {rock + "[properties]\nmeasure = \"poro\"\n", "poro"},
+      {rock + "[dem]\ndensity = nan\n", "density"},
+      {rock + "[rockz]\n", "[rockz]"},
+      {"[rocks.half]\npath = \"half.raw\"\ndims = [24, 24, 24]\n[subvolumes]\nsize = 30\n", "smaller than subvolumes.size"},
+      {"[rocks.half]\npath = \"half.raw\"\ndims = [24, 24, 23]\n", "half.raw"},
+  };
+  for (std::size_t k = 0; k < bad.size(); ++k) {
+    const fs::path out = dir / ("bad" + std::to_string(k));
+    const auto refused = run_command(study(write("bad.toml", bad[k].first) + " --out " + out.string()));
+    EXPECT_EQ(refused.status, 2) << bad[k].first << refused.output;
+    EXPECT_NE(refused.output.find(bad[k].second), std::string::npos) << refused.output;
+    EXPECT_FALSE(fs::exists(out)) << bad[k].first;
+  }
+}
+
+}  // namespace
