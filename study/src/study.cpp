@@ -125,6 +125,50 @@ double quantile(std::vector<double> v, double q) {
   return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
 }
 
+/// The trends the paper fits to a property's mean normalised value m(e) over the strains (m(0) = 1): linear
+/// m = 1 + a e; exponential m = exp(-b e) (its k, Fig. 25); biphasic linear, slope a1 up to a breakpoint e_b (one
+/// of the study's strains) and a2 after it (its porosity, succolarity, l_I, l_II: "a two-stage linear decline").
+/// Least squares, each with its RMS residual.
+nlohmann::json fitted_trends(const std::vector<double>& e, const std::vector<double>& m) {
+  double see = 0, sem = 0, sel = 0;
+  bool positive = true;
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    see += e[i] * e[i], sem += e[i] * (m[i] - 1);
+    positive = positive && m[i] > 0;
+    if (positive) sel += e[i] * std::log(m[i]);
+  }
+  const auto rms = [&](const auto& model) {
+    double r = 0;
+    for (std::size_t i = 0; i < e.size(); ++i) r += std::pow(model(e[i]) - m[i], 2) / double(e.size());
+    return std::sqrt(r);
+  };
+  nlohmann::json j;
+  if (see == 0) return nullptr;
+  const double a = sem / see;
+  j["linear"] = {{"slope", a}, {"rms_residual", rms([&](double x) { return 1 + a * x; })}};
+  if (positive) {
+    const double rate = -sel / see;
+    j["exponential"] = {{"rate", rate}, {"rms_residual", rms([&](double x) { return std::exp(-rate * x); })}};
+  }
+  nlohmann::json best;
+  for (std::size_t b = 1; b + 1 < e.size(); ++b) {
+    // m - 1 = a1 min(e, e_b) + a2 max(e - e_b, 0): two unknowns, the normal equations by hand.
+    double s11 = 0, s12 = 0, s22 = 0, r1 = 0, r2 = 0;
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      const double x1 = std::min(e[i], e[b]), x2 = std::max(e[i] - e[b], 0.0);
+      s11 += x1 * x1, s12 += x1 * x2, s22 += x2 * x2, r1 += x1 * (m[i] - 1), r2 += x2 * (m[i] - 1);
+    }
+    const double det = s11 * s22 - s12 * s12;
+    if (det == 0) continue;
+    const double a1 = (r1 * s22 - r2 * s12) / det, a2 = (s11 * r2 - s12 * r1) / det;
+    const double residual = rms([&](double x) { return 1 + a1 * std::min(x, e[b]) + a2 * std::max(x - e[b], 0.0); });
+    if (best.is_null() || residual < best["rms_residual"].get<double>())
+      best = {{"breakpoint", e[b]}, {"slope_before", a1}, {"slope_after", a2}, {"rms_residual", residual}};
+  }
+  if (!best.is_null()) j["biphasic_linear"] = best;
+  return j;
+}
+
 /// study.csv (long form), study.json (per property and strain: count, mean, median, bounds) from every complete
 /// sample in OUT, and the figures drawn from the CSV.
 void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, const fs::path& out, const StudyProgress& progress) {
@@ -167,6 +211,18 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
     };
     stats[key.first].push_back({{"strain", key.second}, {"samples", v.size()}, {"value", summary(v)}, {"normalised", summary(n)}});
   }
+  // The paper's fitted trend of each property, on the mean normalised values.
+  const std::map<std::string, std::string> paper_trend = {{"permeability_voxel2", "exponential"}, {"porosity", "biphasic_linear"},
+                                                          {"succolarity", "biphasic_linear"}, {"characteristic_length_1", "biphasic_linear"},
+                                                          {"characteristic_length_2", "biphasic_linear"}};
+  for (auto& [property, rows] : stats.items()) {
+    std::vector<double> e, m;
+    for (const nlohmann::json& row : rows)
+      if (row["normalised"].is_object()) e.push_back(row["strain"].get<double>()), m.push_back(row["normalised"]["mean"].get<double>());
+    nlohmann::json trend = {{"series", rows}, {"trends", fitted_trends(e, m)}};
+    if (paper_trend.count(property)) trend["paper_trend"] = paper_trend.at(property);
+    rows = trend;
+  }
   nlohmann::json study = run_info();
   study["study"] = spec.name;
   study["source"] = spec.source;
@@ -177,6 +233,8 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
   study["normalised"] = "each sample's value over its own strain-0 state (the sphere model at rest), as the paper normalises";
   study["bounds"] = "lower and upper are the smallest and largest sample; p10 and p90 the nearest-rank deciles";
   study["properties"] = stats;
+  study["trends"] = "fitted to the mean normalised value over the strains: linear 1 + a e, exponential exp(-b e), biphasic linear "
+                    "(slope a1 to a breakpoint among the strains, a2 after it); paper_trend names the one the paper fits";
   write_json_atomically(out / "study.json", study);
   fs::create_directories(out / "figures");
   draw_plot("plot_study.py", {(out / "study.csv").string(), (out / "figures").string()});

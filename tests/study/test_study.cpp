@@ -75,8 +75,10 @@ TEST(Study, QuickStudyWritesTheLongFormTableResumesAndShards) {
     EXPECT_TRUE(fs::exists(dir / "one" / "figures" / figure)) << figure;
   const nlohmann::json summary = demfem::read_json((dir / "one" / "study.json").string());
   EXPECT_EQ(summary["samples"]["complete"], 4);
-  const nlohmann::json& porosity = summary["properties"]["porosity"];
+  const nlohmann::json& porosity = summary["properties"]["porosity"]["series"];
   ASSERT_EQ(porosity.size(), 3u);
+  EXPECT_EQ(summary["properties"]["porosity"]["paper_trend"], "biphasic_linear");
+  EXPECT_TRUE(summary["properties"]["permeability_voxel2"]["trends"].contains("exponential"));
   EXPECT_EQ(porosity[0]["normalised"]["mean"], 1.0);
   EXPECT_LE(porosity[2]["value"]["lower"].get<double>(), porosity[2]["value"]["median"].get<double>());
   EXPECT_LE(porosity[2]["value"]["median"].get<double>(), porosity[2]["value"]["upper"].get<double>());
