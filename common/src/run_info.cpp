@@ -33,7 +33,9 @@ nlohmann::json run_info() {
 #endif
   const std::time_t now = std::time(nullptr);
   char stamp[32];
-  std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  std::tm utc{};
+  gmtime_r(&now, &utc);  // the reentrant form: the study writes run info from several threads at once
+  std::strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", &utc);
   info["started_utc"] = stamp;
   return info;
 }

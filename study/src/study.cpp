@@ -226,6 +226,9 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
   nlohmann::json study = run_info();
   study["study"] = spec.name;
   study["source"] = spec.source;
+  study["seed"] = spec.seed;  // the subvolumes' origins and each model's Monte Carlo volume loss
+  study["subvolume_size"] = spec.size;
+  study["strains"] = spec.strains;
   study["samples"] = {{"total", samples.size()},
                       {"complete", int(samples.size()) - progress.missing - progress.failed},
                       {"missing", progress.missing},
