@@ -2,12 +2,16 @@
 
 #include <unistd.h>
 
+#include <array>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -25,11 +29,38 @@ namespace fs = std::filesystem;
 namespace {
 
 struct StudyArgs {
-  std::string study, out, shard = "1/1";
+  std::string study, out, shard;
   std::vector<std::string> overrides;
   bool quick = false, quiet = false;
   int jobs = 0;
 };
+
+struct MpiPlace {
+  int rank = 0, size = 1, local_size = 1;
+  std::string source;
+};
+
+/// Where this process stands when an MPI launcher started it: Open MPI's and the PMI/PMIx variables (MPICH,
+/// Slurm's srun).
+std::optional<MpiPlace> mpi_place() {
+  const auto number = [](const char* name) -> std::optional<int> {
+    const char* value = std::getenv(name);
+    if (!value || !*value) return std::nullopt;
+    char* end = nullptr;
+    const long v = std::strtol(value, &end, 10);
+    if (*end != '\0' || v < 0 || v > 1 << 24) throw InputError(fmt::format("the launcher's {}={} is not a rank or a size", name, value));
+    return int(v);
+  };
+  for (const auto& [rank, size, local] : {std::array<const char*, 3>{"OMPI_COMM_WORLD_RANK", "OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_LOCAL_SIZE"},
+                                          std::array<const char*, 3>{"PMIX_RANK", "PMIX_SIZE", "PMIX_LOCAL_SIZE"},
+                                          std::array<const char*, 3>{"PMI_RANK", "PMI_SIZE", "MPI_LOCALNRANKS"}}) {
+    const std::optional<int> r = number(rank), n = number(size);
+    if (!r || !n) continue;
+    if (*n < 1 || *r >= *n) throw InputError(fmt::format("the launcher says rank {} of {} ({}, {})", *r, *n, rank, size));
+    return MpiPlace{*r, *n, number(local).value_or(1), rank};
+  }
+  return std::nullopt;
+}
 
 std::string read_text(const fs::path& path) {
   std::ifstream in(path);
@@ -66,9 +97,21 @@ int run(const StudyArgs& a) {
   options.out = a.out;
   options.jobs = a.jobs;
   options.progress = !a.quiet;
-  if (std::sscanf(a.shard.c_str(), "%d/%d", &options.shard, &options.shards) != 2 || options.shard < 1 || options.shards < 1 ||
-      options.shard > options.shards)
-    throw InputError(fmt::format("--shard {}: give K/N with 1 <= K <= N", a.shard));
+  if (!a.shard.empty()) {
+    if (std::sscanf(a.shard.c_str(), "%d/%d", &options.shard, &options.shards) != 2 || options.shard < 1 || options.shards < 1 ||
+        options.shard > options.shards)
+      throw InputError(fmt::format("--shard {}: give K/N with 1 <= K <= N", a.shard));
+  } else if (const std::optional<MpiPlace> mpi = mpi_place()) {
+    // `mpirun -np N demfem study ...`: rank R runs shard R + 1 of N, with the cores of its node shared among the
+    // node's ranks (the launcher's environment says where it stands; the front links no MPI).
+    options.shard = mpi->rank + 1;
+    options.shards = mpi->size;
+    if (a.jobs == 0) options.jobs = std::max(1, int(std::thread::hardware_concurrency()) / std::max(1, mpi->local_size));
+    if (!a.quiet)
+      std::cout << fmt::format("study: MPI rank {} of {} ({}): shard {}/{}, {} sample(s) at a time\n", mpi->rank, mpi->size, mpi->source,
+                               options.shard, options.shards, options.jobs)
+                << std::flush;
+  }
   // Resolved ([quick], --set, absolute paths) and read before the output folder is touched: a bad study leaves
   // nothing behind.
   const fs::path scratch = fs::temp_directory_path() / fmt::format("demfem_study_{}.toml", ::getpid());
@@ -87,7 +130,10 @@ int run(const StudyArgs& a) {
                                  resolved.string()));
   }
   fs::create_directories(a.out);
-  fs::copy_file(scratch, resolved, fs::copy_options::overwrite_existing);
+  // Renamed into place, not copied over: another rank or shard may be reading it this moment.
+  const fs::path partial = resolved.string() + fmt::format(".{}.partial", ::getpid());
+  fs::copy_file(scratch, partial, fs::copy_options::overwrite_existing);
+  fs::rename(partial, resolved);
   fs::remove(scratch);
   spec.source = resolved.string();
   const StudyProgress progress = run_study(spec, options);
@@ -115,9 +161,8 @@ void add_commands(CLI::App& app, int& exit_code) {
   cmd->add_option("--out", args->out, "the study's folder; a rerun into it skips the samples it holds");
   cmd->add_flag("--quick", args->quick, "apply the study's [quick] table (a few small subvolumes; used by the tests)");
   cmd->add_option("--set", args->overrides, "override a study value, e.g. --set subvolumes.count=20")->allow_extra_args(false);
-  cmd->add_option("--shard", args->shard, "run every N-th sample from the K-th (K/N, e.g. a Slurm array's index); every run "
-                                          "aggregates what all shards completed in --out")
-      ->capture_default_str();
+  cmd->add_option("--shard", args->shard, "run every N-th sample from the K-th (K/N, e.g. a Slurm array's index; under mpirun "
+                                          "each rank takes its own); every run aggregates what all shards completed in --out");
   cmd->add_option("--jobs", args->jobs, "samples at a time, one core each (default: the processors)")->check(kPositiveCount);
   cmd->add_flag("--quiet", args->quiet, "no progress on the terminal");
   cmd->callback([args, &exit_code] { exit_code = run(*args); });

@@ -10,6 +10,8 @@
 #include <map>
 #include <mutex>
 #include <thread>
+
+#include <unistd.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -31,9 +33,10 @@ namespace demfem::study {
 namespace fs = std::filesystem;
 namespace {
 
-/// Writes `json` to `path` through a temporary file and a rename, so that a result file is whole or absent.
+/// Writes `json` to `path` through a temporary file of this process and a rename, so that a file is whole or
+/// absent, whichever of several processes (MPI ranks, shards) writes it.
 void write_json_atomically(const fs::path& path, const nlohmann::json& json) {
-  const fs::path partial = path.string() + ".partial";
+  const fs::path partial = fmt::format("{}.{}.partial", path.string(), ::getpid());
   write_json(partial.string(), json);
   fs::rename(partial, path);
 }
@@ -172,7 +175,8 @@ nlohmann::json fitted_trends(const std::vector<double>& e, const std::vector<dou
 /// study.csv (long form), study.json (per property and strain: count, mean, median, bounds) from every complete
 /// sample in OUT, and the figures drawn from the CSV.
 void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, const fs::path& out, const StudyProgress& progress) {
-  std::ofstream csv(out / "study.csv.partial");
+  const fs::path partial = out / fmt::format("study.csv.{}.partial", ::getpid());
+  std::ofstream csv(partial);
   csv << "sample,rock,origin_x,origin_y,origin_z,strain,property,value,normalised\n";
   std::map<std::pair<std::string, double>, std::vector<std::pair<double, double>>> by_property;
   nlohmann::json failed = nlohmann::json::array();
@@ -194,7 +198,7 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
   }
   csv.close();
   if (!csv) throw RunError(fmt::format("cannot write {}", (out / "study.csv").string()));
-  fs::rename(out / "study.csv.partial", out / "study.csv");
+  fs::rename(partial, out / "study.csv");
   nlohmann::json stats = nlohmann::json::object();
   for (const auto& [key, values] : by_property) {
     std::vector<double> v, n;
@@ -299,18 +303,24 @@ StudyProgress run_study(const StudySpec& spec, const RunOptions& options) {
   for (int j = 0; j < jobs; ++j) threads.emplace_back(worker);
   for (std::thread& t : threads) t.join();
 
-  StudyProgress progress;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const fs::path result = out / "samples" / samples[i].id / "result.json";
-    if (!fs::exists(result)) {
-      ++progress.missing;
-    } else if (read_json(result.string())["status"] != "complete") {
-      ++progress.failed;
-      if (int(i % std::size_t(options.shards)) == options.shard - 1) progress.failed_here.push_back(samples[i].id);
+  // Aggregated until no result appeared meanwhile: shards or ranks that end together each write the tables, and
+  // whichever writes last has seen every result that was there when it began.
+  for (;;) {
+    StudyProgress progress;
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      const fs::path result = out / "samples" / samples[i].id / "result.json";
+      if (!fs::exists(result)) {
+        ++progress.missing;
+      } else if (read_json(result.string())["status"] != "complete") {
+        ++progress.failed;
+        if (int(i % std::size_t(options.shards)) == options.shard - 1) progress.failed_here.push_back(samples[i].id);
+      }
     }
+    aggregate(spec, samples, out, progress);
+    int missing_now = 0;
+    for (const SampleSpec& s : samples) missing_now += !fs::exists(out / "samples" / s.id / "result.json");
+    if (missing_now == progress.missing) return progress;
   }
-  aggregate(spec, samples, out, progress);
-  return progress;
 }
 
 }  // namespace demfem::study

@@ -101,6 +101,21 @@ TEST(Study, QuickStudyWritesTheLongFormTableResumesAndShards) {
   ASSERT_EQ(second.status, 0) << second.output;
   EXPECT_EQ(read_text(dir / "two" / "study.csv"), table);
 
+  // Under an MPI launcher each rank takes its own shard (the launcher's environment, as Open MPI sets it).
+  for (int rank = 0; rank < 2; ++rank) {
+    const auto ranked = run_command("OMPI_COMM_WORLD_RANK=" + std::to_string(rank) + " OMPI_COMM_WORLD_SIZE=2 " +
+                                    study(quick + " --out " + (dir / "ranks").string()));
+    ASSERT_EQ(ranked.status, 0) << ranked.output;
+  }
+  EXPECT_EQ(read_text(dir / "ranks" / "study.csv"), table);
+  const auto bad_rank = run_command("OMPI_COMM_WORLD_RANK=2 OMPI_COMM_WORLD_SIZE=2 " + study(quick + " --out " + (dir / "r").string()));
+  EXPECT_EQ(bad_rank.status, 2) << bad_rank.output;
+  if (run_command("command -v mpirun").status == 0) {
+    const auto mpi = run_command("mpirun --allow-run-as-root --oversubscribe -np 2 " + study(quick + " --out " + (dir / "mpi").string()));
+    ASSERT_EQ(mpi.status, 0) << mpi.output;
+    EXPECT_EQ(read_text(dir / "mpi" / "study.csv"), table);
+  }
+
   // Another study into a folder that holds this one's samples is refused.
   const auto other = run_command(study(quick + " --out " + (dir / "one").string() + " --set subvolumes.count=5"));
   EXPECT_EQ(other.status, 2) << other.output;
