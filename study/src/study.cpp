@@ -20,6 +20,7 @@
 
 #include "demfem/common/data_files.hpp"
 #include "demfem/common/error.hpp"
+#include "demfem/common/quantile.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/dem/compression.hpp"
 #include "demfem/meshing/solid_cleaning.hpp"
@@ -122,12 +123,6 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
           {"wall_s", {{"dem", dem_s}, {"total", wall_seconds() - t0}}}};
 }
 
-double quantile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const std::size_t rank = std::size_t(std::ceil(q * double(v.size())));
-  return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
-}
-
 /// The trends the paper fits to a property's mean normalised value m(e) over the strains (m(0) = 1): linear
 /// m = 1 + a e; exponential m = exp(-b e) (its k, Fig. 25); biphasic linear, slope a1 up to a breakpoint e_b (one
 /// of the study's strains) and a2 after it (its porosity, succolarity, l_I, l_II: "a two-stage linear decline").
@@ -210,8 +205,8 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
       if (x.empty()) return nullptr;
       double mean = 0;
       for (double e : x) mean += e / double(x.size());
-      return {{"mean", mean}, {"median", quantile(x, 0.5)}, {"lower", quantile(x, 0.0)}, {"upper", quantile(x, 1.0)},
-              {"p10", quantile(x, 0.1)}, {"p90", quantile(x, 0.9)}};
+      return {{"mean", mean}, {"median", nearest_rank_quantile(x, 0.5)}, {"lower", nearest_rank_quantile(x, 0.0)}, {"upper", nearest_rank_quantile(x, 1.0)},
+              {"p10", nearest_rank_quantile(x, 0.1)}, {"p90", nearest_rank_quantile(x, 0.9)}};
     };
     stats[key.first].push_back({{"strain", key.second}, {"samples", v.size()}, {"value", summary(v)}, {"normalised", summary(n)}});
   }

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "demfem/common/error.hpp"
+#include "demfem/common/quantile.hpp"
 #include "demfem/common/run_info.hpp"
 #include "demfem/fem/mpi.hpp"
 #include "pipeline.hpp"
@@ -35,13 +36,6 @@ std::vector<std::array<std::int64_t, 3>> crop_origins(const meshing::Dims& dims,
   for (auto& o : origins)
     for (int a = 0; a < 3; ++a) o[a] = std::int64_t(rng() % std::uint64_t(dims[a] - spec.size + 1));
   return origins;
-}
-
-/// Nearest-rank quantile of a non-empty sample.
-double quantile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const std::size_t rank = std::size_t(std::ceil(q * double(v.size())));
-  return v[std::clamp<std::size_t>(rank, 1, v.size()) - 1];
 }
 
 /// What a crop's summary says about why it is where it is: the numbers a user acts on, most specific first.
@@ -100,9 +94,9 @@ nlohmann::json distribution(const std::vector<CropRun>& runs, const std::string&
   }
   if (values.empty()) return nullptr;
   nlohmann::json j = {{"crops", values.size()},
-                      {"median", quantile(values, 0.5)},
-                      {"p90", quantile(values, 0.9)},
-                      {"max", quantile(values, 1.0)},
+                      {"median", nearest_rank_quantile(values, 0.5)},
+                      {"p90", nearest_rank_quantile(values, 0.9)},
+                      {"max", nearest_rank_quantile(values, 1.0)},
                       {"worst", worst->id},
                       {"worst_diagnosis", diagnosis(worst->summary)}};
   if (limit > 0) {
@@ -220,7 +214,7 @@ int validate_crops(const ValidateOptions& options) {
   std::vector<double> walls;
   for (const CropRun& r : runs)
     if (!r.summary.is_null()) walls.push_back(r.summary["wall_s"].get<double>());
-  summary["wall_s_per_crop"] = {{"median", quantile(walls, 0.5)}, {"max", quantile(walls, 1.0)}};
+  summary["wall_s_per_crop"] = {{"median", nearest_rank_quantile(walls, 0.5)}, {"max", nearest_rank_quantile(walls, 1.0)}};
   summary["runs"] = nlohmann::json::array();
   for (const CropRun& r : runs) {
     nlohmann::json j = {{"crop", r.id}, {"origin", r.origin}, {"status", r.status}};
