@@ -96,6 +96,10 @@ int run(const StudyArgs& a) {
   RunOptions options;
   options.out = a.out;
   options.jobs = a.jobs;
+  if (const int cores = int(std::thread::hardware_concurrency()); cores > 0 && a.jobs > cores) {
+    std::cout << fmt::format("note: --jobs {} capped at this machine's {} processors (a sample runs on one core)\n", a.jobs, cores);
+    options.jobs = cores;
+  }
   options.progress = !a.quiet;
   if (!a.shard.empty()) {
     if (std::sscanf(a.shard.c_str(), "%d/%d", &options.shard, &options.shards) != 2 || options.shard < 1 || options.shards < 1 ||
