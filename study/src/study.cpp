@@ -123,50 +123,6 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
           {"wall_s", {{"dem", dem_s}, {"total", wall_seconds() - t0}}}};
 }
 
-/// The trends the paper fits to a property's mean normalised value m(e) over the strains (m(0) = 1): linear
-/// m = 1 + a e; exponential m = exp(-b e) (its k, Fig. 25); biphasic linear, slope a1 up to a breakpoint e_b (one
-/// of the study's strains) and a2 after it (its porosity, succolarity, l_I, l_II: "a two-stage linear decline").
-/// Least squares, each with its RMS residual.
-nlohmann::json fitted_trends(const std::vector<double>& e, const std::vector<double>& m) {
-  double see = 0, sem = 0, sel = 0;
-  bool positive = true;
-  for (std::size_t i = 0; i < e.size(); ++i) {
-    see += e[i] * e[i], sem += e[i] * (m[i] - 1);
-    positive = positive && m[i] > 0;
-    if (positive) sel += e[i] * std::log(m[i]);
-  }
-  const auto rms = [&](const auto& model) {
-    double r = 0;
-    for (std::size_t i = 0; i < e.size(); ++i) r += std::pow(model(e[i]) - m[i], 2) / double(e.size());
-    return std::sqrt(r);
-  };
-  nlohmann::json j;
-  if (see == 0) return nullptr;
-  const double a = sem / see;
-  j["linear"] = {{"slope", a}, {"rms_residual", rms([&](double x) { return 1 + a * x; })}};
-  if (positive) {
-    const double rate = -sel / see;
-    j["exponential"] = {{"rate", rate}, {"rms_residual", rms([&](double x) { return std::exp(-rate * x); })}};
-  }
-  nlohmann::json best;
-  for (std::size_t b = 1; b + 1 < e.size(); ++b) {
-    // m - 1 = a1 min(e, e_b) + a2 max(e - e_b, 0): two unknowns, the normal equations by hand.
-    double s11 = 0, s12 = 0, s22 = 0, r1 = 0, r2 = 0;
-    for (std::size_t i = 0; i < e.size(); ++i) {
-      const double x1 = std::min(e[i], e[b]), x2 = std::max(e[i] - e[b], 0.0);
-      s11 += x1 * x1, s12 += x1 * x2, s22 += x2 * x2, r1 += x1 * (m[i] - 1), r2 += x2 * (m[i] - 1);
-    }
-    const double det = s11 * s22 - s12 * s12;
-    if (det == 0) continue;
-    const double a1 = (r1 * s22 - r2 * s12) / det, a2 = (s11 * r2 - s12 * r1) / det;
-    const double residual = rms([&](double x) { return 1 + a1 * std::min(x, e[b]) + a2 * std::max(x - e[b], 0.0); });
-    if (best.is_null() || residual < best["rms_residual"].get<double>())
-      best = {{"breakpoint", e[b]}, {"slope_before", a1}, {"slope_after", a2}, {"rms_residual", residual}};
-  }
-  if (!best.is_null()) j["biphasic_linear"] = best;
-  return j;
-}
-
 /// study.csv (long form), study.json (per property and strain: count, mean, median, bounds) from every complete
 /// sample in OUT, and the figures drawn from the CSV.
 void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, const fs::path& out, const StudyProgress& progress) {
@@ -243,6 +199,50 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
 }
 
 }  // namespace
+
+/// The trends the paper fits to a property's mean normalised value m(e) over the strains (m(0) = 1): linear
+/// m = 1 + a e; exponential m = exp(-b e) (its k, Fig. 25); biphasic linear, slope a1 up to a breakpoint e_b (one
+/// of the study's strains) and a2 after it (its porosity, succolarity, l_I, l_II: "a two-stage linear decline").
+/// Least squares, each with its RMS residual.
+nlohmann::json fitted_trends(const std::vector<double>& e, const std::vector<double>& m) {
+  double see = 0, sem = 0, sel = 0;
+  bool positive = true;
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    see += e[i] * e[i], sem += e[i] * (m[i] - 1);
+    positive = positive && m[i] > 0;
+    if (positive) sel += e[i] * std::log(m[i]);
+  }
+  const auto rms = [&](const auto& model) {
+    double r = 0;
+    for (std::size_t i = 0; i < e.size(); ++i) r += std::pow(model(e[i]) - m[i], 2) / double(e.size());
+    return std::sqrt(r);
+  };
+  nlohmann::json j;
+  if (see == 0) return nullptr;
+  const double a = sem / see;
+  j["linear"] = {{"slope", a}, {"rms_residual", rms([&](double x) { return 1 + a * x; })}};
+  if (positive) {
+    const double rate = -sel / see;
+    j["exponential"] = {{"rate", rate}, {"rms_residual", rms([&](double x) { return std::exp(-rate * x); })}};
+  }
+  nlohmann::json best;
+  for (std::size_t b = 1; b + 1 < e.size(); ++b) {
+    // m - 1 = a1 min(e, e_b) + a2 max(e - e_b, 0): two unknowns, the normal equations by hand.
+    double s11 = 0, s12 = 0, s22 = 0, r1 = 0, r2 = 0;
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      const double x1 = std::min(e[i], e[b]), x2 = std::max(e[i] - e[b], 0.0);
+      s11 += x1 * x1, s12 += x1 * x2, s22 += x2 * x2, r1 += x1 * (m[i] - 1), r2 += x2 * (m[i] - 1);
+    }
+    const double det = s11 * s22 - s12 * s12;
+    if (det == 0) continue;
+    const double a1 = (r1 * s22 - r2 * s12) / det, a2 = (s11 * r2 - s12 * r1) / det;
+    const double residual = rms([&](double x) { return 1 + a1 * std::min(x, e[b]) + a2 * std::max(x - e[b], 0.0); });
+    if (best.is_null() || residual < best["rms_residual"].get<double>())
+      best = {{"breakpoint", e[b]}, {"slope_before", a1}, {"slope_after", a2}, {"rms_residual", residual}};
+  }
+  if (!best.is_null()) j["biphasic_linear"] = best;
+  return j;
+}
 
 StudyProgress run_study(const StudySpec& spec, const RunOptions& options) {
   if (options.shard < 1 || options.shards < 1 || options.shard > options.shards)

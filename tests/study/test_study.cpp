@@ -3,6 +3,8 @@
 // shards that together give the one-shard study, and the refusals and failures a user meets.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -14,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "demfem/common/run_info.hpp"
+#include "demfem/study/study.hpp"
 #include "support/run_command.hpp"
 #include "support/scratch_dir.hpp"
 
@@ -120,6 +123,25 @@ TEST(Study, QuickStudyWritesTheLongFormTableResumesAndShards) {
   const auto other = run_command(study(quick + " --out " + (dir / "one").string() + " --set subvolumes.count=5"));
   EXPECT_EQ(other.status, 2) << other.output;
   EXPECT_NE(other.output.find("holds another study's samples"), std::string::npos) << other.output;
+}
+
+TEST(Study, FitsRecoverTheTrendsTheyModel) {
+  const std::vector<double> e = {0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03};
+  std::vector<double> decay, two_lines;
+  for (double x : e) {
+    decay.push_back(std::exp(-12.0 * x));
+    two_lines.push_back(1 - 6.0 * std::min(x, 0.01) - 1.5 * std::max(x - 0.01, 0.0));  // the paper's porosity shape
+  }
+  const nlohmann::json exponential = demfem::study::fitted_trends(e, decay);
+  EXPECT_NEAR(exponential["exponential"]["rate"].get<double>(), 12.0, 1e-9);
+  EXPECT_LT(exponential["exponential"]["rms_residual"].get<double>(), 1e-12);
+  EXPECT_GT(exponential["linear"]["rms_residual"].get<double>(), 1e-3);
+  const nlohmann::json biphasic = demfem::study::fitted_trends(e, two_lines)["biphasic_linear"];
+  EXPECT_EQ(biphasic["breakpoint"], 0.01);
+  EXPECT_NEAR(biphasic["slope_before"].get<double>(), -6.0, 1e-9);
+  EXPECT_NEAR(biphasic["slope_after"].get<double>(), -1.5, 1e-9);
+  EXPECT_LT(biphasic["rms_residual"].get<double>(), 1e-12);
+  EXPECT_TRUE(demfem::study::fitted_trends({0}, {1}).is_null());
 }
 
 TEST(Study, BadStudiesAreRefusedBeforeAnythingIsWrittenAndAFailedSampleSaysWhy) {

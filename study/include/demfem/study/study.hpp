@@ -65,6 +65,11 @@ struct StudyProgress {
   int failed = 0;                        ///< samples of the whole study that failed
 };
 
+/// The trends the paper fits to a property's mean normalised value m over the strains e (with m(0) = 1 among
+/// them): linear 1 + a e, exponential exp(-b e) (given every m > 0), biphasic linear (slope a1 up to a breakpoint
+/// that is one of the strains, a2 after it); each {parameters, rms_residual}; null without a non-zero strain.
+nlohmann::json fitted_trends(const std::vector<double>& e, const std::vector<double>& m);
+
 /// Runs the samples of this shard that are not yet complete in OUT, then aggregates every complete sample in OUT
 /// (study.csv, study.json, figures/).
 StudyProgress run_study(const StudySpec& spec, const RunOptions& options);
