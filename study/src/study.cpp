@@ -92,8 +92,13 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
   for (const nlohmann::json& state : props["states"]) {
     const double strain = state["strain"].get<double>();
     nlohmann::json values = {{"porosity_of_sphere_union", state["porosity_of_sphere_union"]}};
+    // A flow that did not settle gives no permeability and no tortuosity: left out of the table (and so of every
+    // statistic) and listed in the result and in study.json.
+    const bool settled = std::find(measured.lbm_not_converged.begin(), measured.lbm_not_converged.end(), strain) ==
+                         measured.lbm_not_converged.end();
     for (const std::string& key : properties::scalar_property_keys())
-      if (state["properties"].contains(key) && state["properties"][key]["value"].is_number())
+      if (state["properties"].contains(key) && state["properties"][key]["value"].is_number() &&
+          (settled || (key != "permeability_voxel2" && key != "permeability_m2" && key != "tortuosity")))
         values[key] = state["properties"][key]["value"];
     if (strain == 0.0) rest = values;
     for (const auto& [key, value] : values.items()) {
@@ -130,7 +135,7 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
   std::ofstream csv(partial);
   csv << "sample,rock,origin_x,origin_y,origin_z,strain,property,value,normalised\n";
   std::map<std::pair<std::string, double>, std::vector<std::pair<double, double>>> by_property;
-  nlohmann::json failed = nlohmann::json::array();
+  nlohmann::json failed = nlohmann::json::array(), unsettled = nlohmann::json::array();
   for (const SampleSpec& s : samples) {
     const fs::path result = out / "samples" / s.id / "result.json";
     if (!fs::exists(result)) continue;
@@ -139,6 +144,8 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
       failed.push_back({{"sample", s.id}, {"reason", r["reason"]}});
       continue;
     }
+    if (!r["lbm_not_converged_at_strains"].empty())
+      unsettled.push_back({{"sample", s.id}, {"strains", r["lbm_not_converged_at_strains"]}});
     for (const nlohmann::json& row : r["rows"]) {
       const double strain = row["strain"].get<double>(), value = row["value"].get<double>();
       const double normalised = row["normalised"].is_number() ? row["normalised"].get<double>() : std::nan("");
@@ -187,7 +194,8 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
   study["samples"] = {{"total", samples.size()},
                       {"complete", int(samples.size()) - progress.missing - progress.failed},
                       {"missing", progress.missing},
-                      {"failed", failed}};
+                      {"failed", failed},
+                      {"lbm_not_converged", unsettled}};  // their k and tortuosity at those strains are not in the table
   study["normalised"] = "each sample's value over its own strain-0 state (the sphere model at rest), as the paper normalises";
   study["bounds"] = "lower and upper are the smallest and largest sample; p10 and p90 the nearest-rank deciles";
   study["properties"] = stats;
