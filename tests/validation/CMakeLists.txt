@@ -1,2 +1,2 @@
 file(GLOB VALIDATION_TESTS CONFIGURE_DEPENDS test_*.cpp)
-demfem_add_test(test_validation SOURCES ${VALIDATION_TESTS} LIBS demfem_validation)
+demfem_add_test(test_validation SOURCES ${VALIDATION_TESTS} LIBS demfem_validation PkgConfig::TOMLPP)

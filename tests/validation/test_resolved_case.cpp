@@ -3,6 +3,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <toml++/toml.h>
 
 #include "demfem/common/error.hpp"
 #include "demfem/validation/case.hpp"
@@ -34,6 +35,22 @@ TEST(ResolvedCase, QuickThenSetOverridesAndPathsBecomeAbsolute) {
   EXPECT_EQ(c.loading.boundary, "clamped");
   EXPECT_TRUE(fs::path(c.geometry.path).is_absolute());
   EXPECT_TRUE(fs::exists(c.geometry.path));
+}
+
+TEST(ResolvedCase, RelativePathsClimbFromWhereTheFileReallyIs) {
+  // A shipped case is read through build/share/demfem/cases, a link to the sources: "../" in its paths must
+  // climb from the sources (a study's rocks: cases/studies/../../../shared), as must a study's [rocks.NAME] path.
+  const fs::path real = dir() / "sources" / "cases";
+  fs::create_directories(real);
+  std::ofstream(real / "s.toml") << "[geometry]\nsource = \"file\"\npath = \"../rock.raw\"\n[rocks.a]\npath = \"../rock.raw\"\n";
+  fs::create_directories(dir() / "build" / "share");
+  fs::create_directory_symlink(real, dir() / "build" / "share" / "cases");
+  const std::string out = (dir() / "s.resolved.toml").string();
+  write_resolved_case((dir() / "build" / "share" / "cases" / "s.toml").string(), false, {}, out);
+  const toml::table resolved = toml::parse_file(out);
+  const std::string expected = fs::weakly_canonical(dir() / "sources" / "rock.raw").string();
+  EXPECT_EQ(resolved["geometry"]["path"].value<std::string>(), expected);
+  EXPECT_EQ(resolved["rocks"]["a"]["path"].value<std::string>(), expected);
 }
 
 TEST(ResolvedCase, QuickTableMergesOnlyWithQuick) {

@@ -70,10 +70,13 @@ void write_resolved_case(const std::string& case_path, bool quick, const std::ve
   }
   // Paths in the case are relative to the case file; the resolved file lives elsewhere. A case's image is
   // [geometry] path, a study's rocks are [rocks.NAME] path.
+  // The case's folder with its links resolved first: a shipped case is reached through build/share/demfem/cases
+  // (a link to the sources), and "../" must climb from where the file really is.
+  const fs::path folder = fs::weakly_canonical(fs::absolute(fs::path(case_path)).parent_path());
   const auto make_absolute = [&](toml::table* table) {
     if (!table) return;
     if (auto path = (*table)["path"].value<std::string>(); path && fs::path(*path).is_relative())
-      table->insert_or_assign("path", fs::absolute(fs::path(case_path).parent_path() / *path).lexically_normal().string());
+      table->insert_or_assign("path", (folder / *path).lexically_normal().string());
   };
   make_absolute(root["geometry"].as_table());
   if (toml::table* rocks = root["rocks"].as_table())
