@@ -85,6 +85,7 @@ DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
   json["source"] = request.dem_dir;
   json["grid"] = {{"lower", grid.lower}, {"dims", grid.dims}, {"voxel", "1 model unit (the input image's voxel)"}};
   json["states"] = states;
+  result.states = states;
   json["voxel_rule"] = to_string(request.voxelize.rule);
   json["sphere_growth"] = request.voxelize.growth;
   json["voxelisation"] = voxel_rule_text(request.voxelize.rule);

@@ -86,10 +86,9 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
   states.out_dir = (dir / "properties").string();
   const properties::DeformedStates measured = properties::measure_deformed_states(states);
 
-  const nlohmann::json props = read_json((dir / "properties" / "properties.json").string());
   nlohmann::json rows = nlohmann::json::array();
   nlohmann::json rest;
-  for (const nlohmann::json& state : props["states"]) {
+  for (const nlohmann::json& state : measured.states) {
     const double strain = state["strain"].get<double>();
     nlohmann::json values = {{"porosity_of_sphere_union", state["porosity_of_sphere_union"]}};
     // A flow that did not settle gives no permeability and no tortuosity: left out of the table (and so of every

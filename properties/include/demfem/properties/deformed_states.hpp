@@ -27,6 +27,7 @@ struct DeformedStatesRequest {
 
 struct DeformedStates {
   nlohmann::json summary;                       ///< the files, the strains and the wall time
+  nlohmann::json states;                        ///< every state's descriptors, as properties.json holds them
   std::vector<double> lbm_not_converged;        ///< strains whose permeability is not a steady-state value
 };
 
