@@ -1,6 +1,8 @@
 """Figures of a strain study (issue 17; the paper's Figs 25-33) from its study.csv: per property, the histogram of
 the values at strain 0, and the normalised value against strain (mean, with the smallest and largest sample as
-bounds). Usage: plot_study.py study.csv FIGURES_DIR"""
+bounds); from its models.csv, when the study runs a grid of sphere models (the paper's §3.2, Tables 2-3), the DEM
+modulus over the reference model's against eps, a line per R_max and R_min. Usage:
+plot_study.py study.csv models.csv FIGURES_DIR"""
 import csv
 import os
 import sys
@@ -11,7 +13,30 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 
-def main(path, folder):
+def plot_model_grid(path, folder):
+    lines = defaultdict(lambda: defaultdict(list))  # (r_max, r_min) -> eps -> modulus ratios over the subvolumes
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            if row["modulus_ratio"] and row["eps"]:
+                lines[(row["r_max"], row["r_min"])][float(row["eps"])].append(float(row["modulus_ratio"]))
+    if sum(len(cells) for cells in lines.values()) < 2:
+        return
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for (r_max, r_min), cells in sorted(lines.items(), key=lambda kv: (kv[0][1], float(kv[0][0] or "inf"))):
+        eps = sorted(cells)
+        ax.plot(eps, [sum(cells[e]) / len(cells[e]) for e in eps], "o-",
+                label=f"R_max {r_max or 'none'}, R_min {r_min or 'none'}")
+    ax.set_yscale("log")
+    ax.set_xlabel("relaxation eps")
+    ax.set_ylabel("DEM modulus / the reference model's")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(os.path.join(folder, "modulus_grid.png"), dpi=120)
+    plt.close(fig)
+
+
+def main(path, models, folder):
     values = defaultdict(list)      # property -> values at strain 0
     normalised = defaultdict(lambda: defaultdict(list))  # property -> strain -> normalised values
     with open(path, newline="") as f:
@@ -39,7 +64,8 @@ def main(path, folder):
         fig.tight_layout()
         fig.savefig(os.path.join(folder, f"{prop}.png"), dpi=120)
         plt.close(fig)
+    plot_model_grid(models, folder)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    main(sys.argv[1], sys.argv[2], sys.argv[3])

@@ -123,6 +123,9 @@ int run(const StudyArgs& a) {
   StudySpec spec;
   try {
     spec = read_study(scratch.string());
+  } catch (const InputError& e) {
+    fs::remove(scratch);
+    throw InputError(validation::in_users_terms(e.what(), scratch.string(), study_file(a.study), a.quick, !a.overrides.empty()));
   } catch (...) {
     fs::remove(scratch);
     throw;
@@ -141,7 +144,7 @@ int run(const StudyArgs& a) {
   fs::remove(scratch);
   spec.source = resolved.string();
   const StudyProgress progress = run_study(spec, options);
-  const int total = spec.count;
+  const int total = progress.total;
   if (!a.quiet)
     std::cout << fmt::format("study {}: {} of {} samples complete{}{} -> {}/study.csv, study.json, figures/\n", spec.name,
                              total - progress.missing - progress.failed, total,

@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <random>
 
 #include <fmt/format.h>
@@ -19,6 +20,54 @@ meshing::Dims read_dims(TableReader& r) {
   if (d.size() != 3 || std::any_of(d.begin(), d.end(), [](double v) { return !(v >= 1 && v <= 1e6) || v != std::floor(v); }))
     throw InputError(fmt::format("{} must be three whole numbers of voxels (1 to 1e6)", r.name("dims")));
   return {std::int64_t(d[0]), std::int64_t(d[1]), std::int64_t(d[2])};
+}
+
+/// A key of [spheres] that is one number or a list of them (a grid's axis); absent: {}.
+std::vector<double> axis(TableReader& r, const std::string& key) {
+  const toml::node* node = r.find(key);
+  if (!node) return {};
+  const std::vector<double> values = node->is_array() ? r.numbers(key) : std::vector<double>{r.number(key, 0)};
+  if (values.empty()) throw InputError(fmt::format("{} is an empty list", r.name(key)));
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (std::find(values.begin(), values.begin() + std::ptrdiff_t(i), values[i]) != values.begin() + std::ptrdiff_t(i))
+      throw InputError(fmt::format("{} lists {} twice", r.name(key), values[i]));
+  return values;
+}
+
+/// [spheres] eps, r_max, r_min (each a number or a list): one model or the grid of every combination, r_min
+/// outermost and eps innermost (the paper's Tables 2-3: a table per R_min, a row per R_max, a column per eps); an
+/// absent r_max or r_min is no limit. `reference = {eps = .., r_max = .., r_min = ..}` names the cell the grid's
+/// moduli are divided by (default: the first).
+void read_sphere_models(TableReader& r, StudySpec& spec) {
+  std::vector<double> eps = axis(r, "eps");
+  if (eps.empty()) eps = {meshing::SphereModelParams{}.eps};
+  const std::vector<double> r_max = axis(r, "r_max"), r_min = axis(r, "r_min");
+  const auto optional_axis = [](const std::vector<double>& values) {
+    std::vector<std::optional<double>> out(values.begin(), values.end());
+    if (out.empty()) out.push_back(std::nullopt);
+    return out;
+  };
+  for (const std::optional<double>& lower : optional_axis(r_min))
+    for (const std::optional<double>& upper : optional_axis(r_max))
+      for (const double e : eps) {
+        meshing::SphereModelParams p;
+        p.eps = e, p.r_max = upper, p.r_min = lower;
+        p.validate();
+        spec.sphere_models.push_back(p);
+      }
+  if (const toml::table* t = r.table("reference")) {
+    TableReader ref(*t, r.name("reference"));
+    const auto wanted = [&](const char* key) { return ref.has(key) ? std::optional<double>(ref.number(key, 0)) : std::nullopt; };
+    const std::optional<double> want_eps = wanted("eps"), want_r_max = wanted("r_max"), want_r_min = wanted("r_min");
+    ref.reject_unknown();
+    const auto matches = [](const std::optional<double>& want, const std::optional<double>& value) { return !want || want == value; };
+    const auto cell = std::find_if(spec.sphere_models.begin(), spec.sphere_models.end(), [&](const meshing::SphereModelParams& p) {
+      return matches(want_eps, p.eps) && matches(want_r_max, p.r_max) && matches(want_r_min, p.r_min);
+    });
+    if (cell == spec.sphere_models.end())
+      throw InputError(fmt::format("{} is not a cell of the grid of spheres.eps, r_max, r_min", r.name("reference")));
+    spec.reference_model = std::size_t(cell - spec.sphere_models.begin());
+  }
 }
 
 }  // namespace
@@ -79,12 +128,9 @@ StudySpec read_study(const std::string& path) {
     if (r.has("eps") || r.has("r_max") || r.has("r_min")) {
       if (r.has("auto_spheres_per_solid_voxel"))
         throw InputError("[spheres] gives either auto_spheres_per_solid_voxel (the auto model) or eps, r_max, r_min, not both");
-      meshing::SphereModelParams p;
-      p.eps = r.number("eps", 0.9);
-      if (r.has("r_max")) p.r_max = r.number("r_max", 0);
-      if (r.has("r_min")) p.r_min = r.number("r_min", 0);
-      p.validate();
-      spec.spheres = p;
+      read_sphere_models(r, spec);
+    } else if (r.has("reference")) {
+      throw InputError("spheres.reference names a cell of a grid of eps, r_max, r_min, which [spheres] does not give");
     }
     r.reject_unknown();
   }
@@ -94,6 +140,9 @@ StudySpec read_study(const std::string& path) {
   if (const toml::table* t = document.table("properties")) {
     TableReader r(*t, "properties");
     spec.measure = r.string("measure", "");
+    // "none": the DEM alone, no state voxelised (a modulus grid, the paper's §3.2).
+    spec.measure_states = spec.measure != "none";
+    if (!spec.measure_states) spec.measure.clear();
     spec.voxelize.rule = properties::parse_voxel_rule(r.string("voxel_rule", to_string(spec.voxelize.rule)), r.name("voxel_rule"));
     spec.voxelize.growth = r.number("sphere_growth", 0);
     if (!(spec.voxelize.growth >= 0 && spec.voxelize.growth <= 0.49))
@@ -121,12 +170,17 @@ std::vector<SampleSpec> draw_samples(const StudySpec& spec) {
   // A plain modulo of a 64-bit Mersenne twister, as validate --crops: the same seed gives the same subvolumes with
   // every standard library.
   std::mt19937_64 rng(spec.seed);
-  std::vector<SampleSpec> samples(std::size_t(spec.count));
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    SampleSpec& s = samples[i];
-    s.id = fmt::format("s{:04d}", i);
+  const std::size_t models = std::max<std::size_t>(1, spec.sphere_models.size());
+  std::vector<SampleSpec> samples;
+  for (std::size_t i = 0; i < std::size_t(spec.count); ++i) {
+    SampleSpec s;
+    s.subvolume = i;
     s.rock = i % spec.rocks.size();
     for (int a = 0; a < 3; ++a) s.origin[a] = std::int64_t(rng() % std::uint64_t(spec.rocks[s.rock].dims[a] - spec.size + 1));
+    for (s.model = 0; s.model < models; ++s.model) {
+      s.id = models > 1 ? fmt::format("s{:04d}_m{:02d}", i, s.model) : fmt::format("s{:04d}", i);
+      samples.push_back(s);
+    }
   }
   return samples;
 }

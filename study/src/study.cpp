@@ -9,6 +9,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <unistd.h>
@@ -54,8 +55,9 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
   // failed sample with that reason.
   const meshing::CleanedSolid cleaned = meshing::clean_solid(meshing::crop_image(rock, crop));
   const meshing::VoxelImage& solid = cleaned.image;
-  const meshing::SphereModelParams model =
-      spec.spheres ? *spec.spheres : meshing::choose_sphere_model(solid, spec.spheres_per_solid_voxel, meshing::OutsideIs::kVoid).params;
+  const bool auto_model = spec.sphere_models.empty();
+  const meshing::SphereModelParams model = auto_model ? meshing::choose_sphere_model(solid, spec.spheres_per_solid_voxel, meshing::OutsideIs::kVoid).params
+                                                      : spec.sphere_models[sample.model];
   const meshing::FidelityOptions fidelity{1'000'000, spec.seed};
   const meshing::SphereRun spheres = meshing::run_sphere_model(solid, model, fidelity);
 
@@ -75,45 +77,49 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
   run.write_outputs();
   const double dem_s = wall_seconds() - t0;
 
-  properties::DeformedStatesRequest states;
-  states.dem_dir = request.out_dir;
-  states.strains = spec.strains;
-  states.grid = properties::SampleGrid{{0, 0, 0}, solid.dims};
-  states.measure.only = properties::parse_property_list(spec.measure, "properties.measure");
-  states.voxelize = spec.voxelize;
-  states.voxel_size_m = spec.rocks[sample.rock].voxel_size_m;
-  states.measure.progress = false;  // samples run side by side: the study prints one line per sample
-  states.out_dir = (dir / "properties").string();
-  const properties::DeformedStates measured = properties::measure_deformed_states(states);
-
-  nlohmann::json rows = nlohmann::json::array();
-  nlohmann::json rest;
-  for (const nlohmann::json& state : measured.states) {
-    const double strain = state["strain"].get<double>();
-    nlohmann::json values = {{"porosity_of_sphere_union", state["porosity_of_sphere_union"]}};
-    // A flow that did not settle gives no permeability and no tortuosity: left out of the table (and so of every
-    // statistic) and listed in the result and in study.json.
-    const bool settled = std::find(measured.lbm_not_converged.begin(), measured.lbm_not_converged.end(), strain) ==
-                         measured.lbm_not_converged.end();
-    for (const std::string& key : properties::scalar_property_keys())
-      if (state["properties"].contains(key) && state["properties"][key]["value"].is_number() &&
-          (settled || (key != "permeability_voxel2" && key != "permeability_m2" && key != "tortuosity")))
-        values[key] = state["properties"][key]["value"];
-    if (strain == 0.0) rest = values;
-    for (const auto& [key, value] : values.items()) {
-      const double v = value.get<double>();
-      const double r = rest.contains(key) ? rest[key].get<double>() : std::nan("");
-      rows.push_back({{"strain", strain}, {"property", key}, {"value", v}, {"normalised", r != 0 ? nlohmann::json(v / r) : nlohmann::json(nullptr)}});
+  nlohmann::json rows = nlohmann::json::array(), lbm_not_converged = nlohmann::json::array();
+  if (spec.measure_states) {
+    properties::DeformedStatesRequest states;
+    states.dem_dir = request.out_dir;
+    states.strains = spec.strains;
+    states.grid = properties::SampleGrid{{0, 0, 0}, solid.dims};
+    states.measure.only = properties::parse_property_list(spec.measure, "properties.measure");
+    states.voxelize = spec.voxelize;
+    states.voxel_size_m = spec.rocks[sample.rock].voxel_size_m;
+    states.measure.progress = false;  // samples run side by side: the study prints one line per sample
+    states.out_dir = (dir / "properties").string();
+    const properties::DeformedStates measured = properties::measure_deformed_states(states);
+    lbm_not_converged = measured.lbm_not_converged;
+    nlohmann::json rest;
+    for (const nlohmann::json& state : measured.states) {
+      const double strain = state["strain"].get<double>();
+      nlohmann::json values = {{"porosity_of_sphere_union", state["porosity_of_sphere_union"]}};
+      // A flow that did not settle gives no permeability and no tortuosity: left out of the table (and so of every
+      // statistic) and listed in the result and in study.json.
+      const bool settled = std::find(measured.lbm_not_converged.begin(), measured.lbm_not_converged.end(), strain) ==
+                           measured.lbm_not_converged.end();
+      for (const std::string& key : properties::scalar_property_keys())
+        if (state["properties"].contains(key) && state["properties"][key]["value"].is_number() &&
+            (settled || (key != "permeability_voxel2" && key != "permeability_m2" && key != "tortuosity")))
+          values[key] = state["properties"][key]["value"];
+      if (strain == 0.0) rest = values;
+      for (const auto& [key, value] : values.items()) {
+        const double v = value.get<double>();
+        const double r = rest.contains(key) ? rest[key].get<double>() : std::nan("");
+        rows.push_back({{"strain", strain}, {"property", key}, {"value", v}, {"normalised", r != 0 ? nlohmann::json(v / r) : nlohmann::json(nullptr)}});
+      }
     }
   }
   const nlohmann::json summary = run.summary();
   return {{"id", sample.id},
           {"rock", spec.rocks[sample.rock].name},
           {"origin", sample.origin},
+          {"subvolume", sample.subvolume},
+          {"model", sample.model},
           {"size", spec.size},
           {"status", "complete"},
           {"solid_fraction", double(solid.count_solid()) / double(solid.size())},
-          {"spheres", {{"auto", !spec.spheres},
+          {"spheres", {{"auto", auto_model},
                        {"eps", model.eps},
                        {"r_max", model.r_max ? nlohmann::json(*model.r_max) : nlohmann::json(nullptr)},
                        {"r_min", model.r_min ? nlohmann::json(*model.r_min) : nlohmann::json(nullptr)},
@@ -122,23 +128,84 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
                        {"iou", spheres.agreement.iou}}},
           {"dem", {{"bonds", summary["bonds"]}, {"steps", summary["steps"]}, {"modulus", summary["modulus"]},
                    {"records_not_in_equilibrium", summary.value("records_not_in_equilibrium", 0)}}},
-          {"lbm_not_converged_at_strains", measured.lbm_not_converged},
+          {"lbm_not_converged_at_strains", lbm_not_converged},
           {"rows", rows},
           {"wall_s", {{"dem", dem_s}, {"total", wall_seconds() - t0}}}};
 }
 
-/// study.csv (long form), study.json (per property and strain: count, mean, median, bounds) from every complete
-/// sample in OUT, and the figures drawn from the CSV.
+/// models.csv: every complete sample's sphere model and DEM modulus, with that modulus over the modulus of the
+/// reference model on the same subvolume; with a grid of models (the paper's §3.2, Tables 2-3), per cell of the
+/// grid the means over the subvolumes (null without a grid).
+nlohmann::json write_models(const StudySpec& spec, const std::vector<SampleSpec>& samples, const std::vector<nlohmann::json>& results,
+                            const fs::path& out) {
+  const auto modulus = [](const nlohmann::json& r) {
+    const nlohmann::json& v = r["dem"]["modulus"]["value"];
+    return v.is_number() ? v.get<double>() : std::nan("");
+  };
+  const auto complete = [&](std::size_t i) { return results[i].is_object() && results[i]["status"] == "complete"; };
+  std::map<std::size_t, double> reference;  // subvolume -> the modulus of its reference model
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    if (complete(i) && samples[i].model == spec.reference_model) reference[samples[i].subvolume] = modulus(results[i]);
+  struct Cell {
+    int samples = 0, ratios = 0;
+    double spheres = 0, bonds = 0, modulus = 0, ratio = 0;
+  };
+  std::vector<Cell> cells(std::max<std::size_t>(1, spec.sphere_models.size()));
+  const fs::path partial = out / fmt::format("models.csv.{}.partial", ::getpid());
+  std::ofstream csv(partial);
+  csv << "sample,rock,origin_x,origin_y,origin_z,eps,r_max,r_min,auto_model,spheres,volume_loss,iou,bonds,modulus,modulus_ratio\n";
+  const auto field = [](const nlohmann::json& v) { return v.is_number() ? fmt::format("{:.9g}", v.get<double>()) : std::string(); };
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (!complete(i)) continue;
+    const SampleSpec& s = samples[i];
+    const nlohmann::json& r = results[i];
+    const nlohmann::json& m = r["spheres"];
+    const double e = modulus(r);
+    const double ratio = reference.count(s.subvolume) ? e / reference[s.subvolume] : std::nan("");
+    csv << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", s.id, r["rock"].get<std::string>(), s.origin[0], s.origin[1], s.origin[2],
+                       field(m["eps"]), field(m["r_max"]), field(m["r_min"]), m["auto"].get<bool>() ? 1 : 0, m["count"].get<std::size_t>(),
+                       field(m["volume_loss"]), field(m["iou"]), r["dem"]["bonds"].get<std::size_t>(), field(e), field(ratio));
+    Cell& c = cells[s.model];
+    ++c.samples;
+    c.spheres += m["count"].get<double>(), c.bonds += r["dem"]["bonds"].get<double>(), c.modulus += e;
+    if (std::isfinite(ratio)) ++c.ratios, c.ratio += ratio;
+  }
+  csv.close();
+  if (!csv) throw RunError(fmt::format("cannot write {}", (out / "models.csv").string()));
+  fs::rename(partial, out / "models.csv");
+  if (spec.sphere_models.size() <= 1) return nullptr;
+  const auto limit = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); };
+  nlohmann::json grid = nlohmann::json::array();
+  for (std::size_t k = 0; k < cells.size(); ++k) {
+    const Cell& c = cells[k];
+    const meshing::SphereModelParams& p = spec.sphere_models[k];
+    const auto mean = [&](double sum, int n) { return n ? nlohmann::json(sum / n) : nlohmann::json(nullptr); };
+    grid.push_back({{"eps", p.eps}, {"r_max", limit(p.r_max)}, {"r_min", limit(p.r_min)}, {"samples", c.samples},
+                    {"spheres", mean(c.spheres, c.samples)}, {"bonds", mean(c.bonds, c.samples)},
+                    {"modulus", mean(c.modulus, c.samples)}, {"modulus_ratio", mean(c.ratio, c.ratios)}});
+  }
+  const meshing::SphereModelParams& ref = spec.sphere_models[spec.reference_model];
+  return {{"reference", {{"eps", ref.eps}, {"r_max", limit(ref.r_max)}, {"r_min", limit(ref.r_min)}}},
+          {"modulus", "the DEM's (stress2 - stress1) / (strain2 - strain1) between its held records, in the unit of the bond modulus"},
+          {"modulus_ratio", "each sample's modulus over the reference model's on the same subvolume, then the mean over the subvolumes"},
+          {"cells", grid}};
+}
+
+/// study.csv (long form), study.json (per property and strain: count, mean, median, bounds), models.csv from every
+/// complete sample in OUT, and the figures drawn from the CSVs.
 void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, const fs::path& out, const StudyProgress& progress) {
+  std::vector<nlohmann::json> results(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    if (const fs::path result = out / "samples" / samples[i].id / "result.json"; fs::exists(result)) results[i] = read_json(result.string());
   const fs::path partial = out / fmt::format("study.csv.{}.partial", ::getpid());
   std::ofstream csv(partial);
   csv << "sample,rock,origin_x,origin_y,origin_z,strain,property,value,normalised\n";
   std::map<std::pair<std::string, double>, std::vector<std::pair<double, double>>> by_property;
   nlohmann::json failed = nlohmann::json::array(), unsettled = nlohmann::json::array();
-  for (const SampleSpec& s : samples) {
-    const fs::path result = out / "samples" / s.id / "result.json";
-    if (!fs::exists(result)) continue;
-    const nlohmann::json r = read_json(result.string());
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const SampleSpec& s = samples[i];
+    const nlohmann::json& r = results[i];
+    if (r.is_null()) continue;
     if (r["status"] != "complete") {
       failed.push_back({{"sample", s.id}, {"reason", r["reason"]}});
       continue;
@@ -198,11 +265,12 @@ void aggregate(const StudySpec& spec, const std::vector<SampleSpec>& samples, co
   study["normalised"] = "each sample's value over its own strain-0 state (the sphere model at rest), as the paper normalises";
   study["bounds"] = "lower and upper are the smallest and largest sample; p10 and p90 the nearest-rank deciles";
   study["properties"] = stats;
+  study["sphere_model_grid"] = write_models(spec, samples, results, out);
   study["trends"] = "fitted to the mean normalised value over the strains: linear 1 + a e, exponential exp(-b e), biphasic linear "
                     "(slope a1 to a breakpoint among the strains, a2 after it); paper_trend names the one the paper fits";
   write_json_atomically(out / "study.json", study);
   fs::create_directories(out / "figures");
-  draw_plot("plot_study.py", {(out / "study.csv").string(), (out / "figures").string()});
+  draw_plot("plot_study.py", {(out / "study.csv").string(), (out / "models.csv").string(), (out / "figures").string()});
 }
 
 }  // namespace
@@ -309,6 +377,7 @@ StudyProgress run_study(const StudySpec& spec, const RunOptions& options) {
   // whichever writes last has seen every result that was there when it began.
   for (;;) {
     StudyProgress progress;
+    progress.total = int(samples.size());
     for (std::size_t i = 0; i < samples.size(); ++i) {
       const fs::path result = out / "samples" / samples[i].id / "result.json";
       if (!fs::exists(result)) {

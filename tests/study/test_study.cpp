@@ -125,6 +125,38 @@ TEST(Study, QuickStudyWritesTheLongFormTableResumesAndShards) {
   EXPECT_NE(other.output.find("holds another study's samples"), std::string::npos) << other.output;
 }
 
+// The paper's §3.2 (Tables 2-3) as a study: a grid of sphere models on one subvolume, the DEM alone. The quick grid
+// (two eps at R_max 5, R_min 1 on a 30^3 crop) with the paper's bonds: the finer model holds more bonds per sphere
+// and is the stiffer, as both of the paper's tables have it, and the reference cell's ratio is exactly 1.
+TEST(Study, ModulusGridRunsEveryModelAndDividesByTheReferenceCell) {
+  const fs::path dir = demfem::testing::scratch_dir();
+  const auto run = run_command(study("modulus_grid --quick --out " + (dir / "grid").string()));
+  ASSERT_EQ(run.status, 0) << run.output;
+  const auto rows = csv_rows(dir / "grid" / "models.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"sample", "rock", "origin_x", "origin_y", "origin_z", "eps", "r_max", "r_min", "auto_model",
+                                                "spheres", "volume_loss", "iou", "bonds", "modulus", "modulus_ratio"}));
+  std::map<std::string, std::vector<std::string>> by_eps;
+  for (std::size_t r = 1; r < rows.size(); ++r) by_eps[rows[r][5]] = rows[r];
+  ASSERT_EQ(by_eps.size(), 2u);
+  const std::vector<std::string>& fine = by_eps.at("0.6");
+  const std::vector<std::string>& coarse = by_eps.at("1.4");
+  EXPECT_EQ(fine[0], "s0000_m00");
+  EXPECT_EQ(coarse[14], "1");  // the reference cell
+  EXPECT_EQ(fine[1], coarse[1]);
+  EXPECT_EQ(fine[2], coarse[2]);  // one subvolume, both models
+  EXPECT_GT(std::stod(fine[9]), std::stod(coarse[9]));
+  EXPECT_GT(std::stod(fine[12]) / std::stod(fine[9]), std::stod(coarse[12]) / std::stod(coarse[9]));
+  EXPECT_GT(std::stod(fine[14]), 2.0);
+  EXPECT_NEAR(std::stod(fine[14]), std::stod(fine[13]) / std::stod(coarse[13]), 1e-6 * std::stod(fine[14]));
+  const nlohmann::json grid = demfem::read_json((dir / "grid" / "study.json").string())["sphere_model_grid"];
+  ASSERT_EQ(grid["cells"].size(), 2u);
+  EXPECT_EQ(grid["reference"]["eps"], 1.4);
+  EXPECT_EQ(grid["cells"][1]["modulus_ratio"], 1.0);
+  EXPECT_TRUE(fs::exists(dir / "grid" / "figures" / "modulus_grid.png"));
+  EXPECT_EQ(csv_rows(dir / "grid" / "study.csv").size(), 1u);  // measure = "none": no state measured
+}
+
 TEST(Study, FitsRecoverTheTrendsTheyModel) {
   const std::vector<double> e = {0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03};
   std::vector<double> decay, two_lines;
@@ -168,7 +200,11 @@ TEST(Study, BadStudiesAreRefusedBeforeAnythingIsWrittenAndAFailedSampleSaysWhy) 
       {rock + "[loading]\nstrains = [0.02, 0.01]\n", "increase"},
       {rock + "[properties]\nmeasure = \"poro\"\n", "poro"},
       {rock + "[dem]\ndensity = nan\n", "density"},
-      {rock + "[rockz]\n", "[rockz]"},
+      {rock + "[rockz]\n", "bad.toml: unknown table or key [rockz]"},
+      {rock + "[spheres]\neps = [0.6, 0.6]\n", "spheres.eps lists 0.6 twice"},
+      {rock + "[spheres]\neps = []\n", "spheres.eps is an empty list"},
+      {rock + "[spheres]\neps = [0.6, 1.0]\nreference = {eps = 0.8}\n", "spheres.reference is not a cell"},
+      {rock + "[spheres]\nreference = {eps = 0.8}\n", "which [spheres] does not give"},
       {"[rocks.half]\npath = \"half.raw\"\ndims = [24, 24, 24]\n[subvolumes]\nsize = 30\n", "smaller than subvolumes.size"},
       {"[rocks.half]\npath = \"half.raw\"\ndims = [24, 24, 23]\n", "half.raw"},
   };

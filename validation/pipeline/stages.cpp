@@ -127,9 +127,7 @@ RunCase resolve_case(const ValidateOptions& options) {
   } catch (const InputError& e) {
     // The readers name the file they read; the user wrote the case file and the --set values, and a
     // refused case leaves no resolved copy behind.
-    std::string message = e.what();
-    const std::string user = options.case_path + (options.overrides.empty() ? "" : " with its --set values");
-    for (std::size_t at; (at = message.find(resolved_path)) != std::string::npos;) message.replace(at, resolved_path.size(), user);
+    const std::string message = in_users_terms(e.what(), resolved_path, options.case_path, options.quick, !options.overrides.empty());
     if (fem::MpiSession::rank() == 0) std::remove(resolved_path.c_str());
     throw InputError(message);
   }

@@ -38,12 +38,31 @@ void set_dotted(toml::table& root, const std::string& key, const toml::node& val
   }
 }
 
+/// A quoted dotted key naming a table ("spheres.reference" = {eps = 1}) as the nested tables it names.
+toml::table nested(const std::string& dotted, const toml::table& value) {
+  toml::table inner = value;
+  std::string path = dotted;
+  for (std::size_t dot; (dot = path.rfind('.')) != std::string::npos; path.erase(dot)) {
+    const std::string part = path.substr(dot + 1);
+    if (part.empty()) throw InputError(fmt::format("malformed key '{}'", dotted));
+    toml::table outer;
+    outer.insert_or_assign(part, std::move(inner));
+    inner = std::move(outer);
+  }
+  if (path.empty()) throw InputError(fmt::format("malformed key '{}'", dotted));
+  toml::table root;
+  root.insert_or_assign(path, std::move(inner));
+  return root;
+}
+
 /// Deep merge: sub-tables of `overrides` merge into the matching tables of `target`; values (and
 /// quoted dotted keys such as "mesh.facet_size") replace.
 void merge(toml::table& target, const toml::table& overrides) {
   for (const auto& [key_view, value] : overrides) {
     const std::string key(key_view.str());
-    if (const toml::table* sub = value.as_table()) {
+    if (const toml::table* sub = value.as_table(); sub && key.find('.') != std::string::npos) {
+      merge(target, nested(key, *sub));
+    } else if (sub) {
       toml::node* existing = target.get(key);
       if (!existing) {
         target.insert_or_assign(key, toml::table{});
@@ -58,6 +77,13 @@ void merge(toml::table& target, const toml::table& overrides) {
 }
 
 }  // namespace
+
+std::string in_users_terms(std::string message, const std::string& resolved_path, const std::string& case_path, bool quick,
+                           bool overrides) {
+  const std::string user = case_path + (quick ? " with [quick]" : "") + (overrides ? " with its --set values" : "");
+  for (std::size_t at; (at = message.find(resolved_path)) != std::string::npos;) message.replace(at, resolved_path.size(), user);
+  return message;
+}
 
 void write_resolved_case(const std::string& case_path, bool quick, const std::vector<std::string>& assignments,
                          const std::string& out_path) {

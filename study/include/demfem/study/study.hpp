@@ -7,7 +7,6 @@
 // over the same folder aggregates what all shards completed.
 #include <array>
 #include <cstdint>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,7 +33,11 @@ struct StudySpec {
   std::uint64_t seed = 1;
   std::vector<double> strains;              // increasing, > 0; strain 0 is always measured
   double spheres_per_solid_voxel = 1.0 / 60.0;  // the auto sphere model's budget (issue 13 item 4) ...
-  std::optional<meshing::SphereModelParams> spheres;  // ... unless [spheres] gives eps, r_max, r_min
+  /// ... unless [spheres] gives eps, r_max, r_min: one model, or, where they are lists, the grid of every
+  /// combination (the paper's §3.2, Tables 2-3), each subvolume run with each model.
+  std::vector<meshing::SphereModelParams> sphere_models;
+  std::size_t reference_model = 0;          // the grid's cell whose DEM modulus the others are divided by
+  bool measure_states = true;               // [properties] measure = "none": the DEM alone (a modulus grid)
   dem::DemParameters dem;
   std::string measure;                      // comma-separated property names; empty: all
   properties::VoxelizeOptions voxelize;
@@ -43,13 +46,16 @@ struct StudySpec {
 /// Reads a (resolved) study file; every key is checked and every rock read once here, before any sample runs.
 StudySpec read_study(const std::string& path);
 
-/// One subvolume of the study: which rock, where.
+/// One sample of the study: a subvolume (which rock, where) with one sphere model.
 struct SampleSpec {
-  std::string id;          // s0000, s0001, ...
-  std::size_t rock = 0;    // index into StudySpec::rocks
+  std::string id;              // s0000, s0001, ...; with a grid of models s0000_m00, s0000_m01, ...
+  std::size_t rock = 0;        // index into StudySpec::rocks
   std::array<std::int64_t, 3> origin{};
+  std::size_t subvolume = 0;   // the subvolume's index (samples of one subvolume share it)
+  std::size_t model = 0;       // index into StudySpec::sphere_models (unused for the auto model)
 };
-/// The study's samples, the same for every run of the same file (the seed, the rocks' sizes).
+/// The study's samples, the same for every run of the same file (the seed, the rocks' sizes): every subvolume with
+/// every sphere model.
 std::vector<SampleSpec> draw_samples(const StudySpec& spec);
 
 struct RunOptions {
@@ -60,6 +66,7 @@ struct RunOptions {
 };
 
 struct StudyProgress {
+  int total = 0;                         ///< samples of the whole study
   std::vector<std::string> failed_here;  ///< samples of this shard that failed (each result says why)
   int missing = 0;                       ///< samples of the whole study without a result yet (other shards')
   int failed = 0;                        ///< samples of the whole study that failed

@@ -15,4 +15,9 @@ namespace demfem::validation {
 void write_resolved_case(const std::string& case_path, bool quick, const std::vector<std::string>& assignments,
                          const std::string& out_path);
 
+/// A reader's message about the resolved file in the user's terms: every mention of resolved_path becomes the
+/// case file the user wrote, with what changed it (`with [quick]`, `with its --set values`).
+std::string in_users_terms(std::string message, const std::string& resolved_path, const std::string& case_path, bool quick,
+                           bool overrides);
+
 }  // namespace demfem::validation
