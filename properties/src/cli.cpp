@@ -146,7 +146,12 @@ void add_commands(CLI::App& app, int& exit_code) {
     nlohmann::json json = run_info();
     json["image"] = {{"path", args->image.path}, {"dims", image.dims}, {"voxel_size_m", image.voxel_size_m},
                      {"pore", "every voxel that is not solid"}};
-    json["properties"] = measure_properties(image, {only, args->correlation_range, args->lbm, args->field});
+    MeasureOptions measure;
+    measure.only = only;
+    measure.correlation_range = args->correlation_range;
+    measure.lbm = args->lbm;
+    measure.field_prefix = args->field;
+    json["properties"] = measure_properties(image, measure);
     json["wall_s"] = wall_seconds() - t0;
     write_json(args->out, json);
     std::cout << fmt::format("{}: {} x {} x {}, descriptors in {:.2f} s -> {}\n", args->image.path, image.nx(), image.ny(),

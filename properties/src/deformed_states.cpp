@@ -1,5 +1,6 @@
 #include "demfem/properties/deformed_states.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 
 #include "demfem/common/error.hpp"
 #include "demfem/common/run_info.hpp"
+#include "demfem/properties/descriptors.hpp"
 
 namespace demfem::properties {
 namespace {
@@ -58,6 +60,9 @@ DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
       std::cout << fmt::format("properties: DEM state at strain {:.4f} ({} x {} x {})\n", strain, image.nx(), image.ny(), image.nz())
                 << std::flush;
     MeasureOptions measure = request.measure;
+    // Every state is box-counted with the rest state's sides: sides from a compressed state's own height (99 of
+    // 100) tile its 100-voxel faces with one-voxel slivers at the largest sides, which moved D by -10 %.
+    if (measure.fractal_sides.empty()) measure.fractal_sides = box_counting_sides(std::min({grid.dims[0], grid.dims[1], grid.dims[2]}));
     measure.lbm_start = previous_flow.voxel.empty() ? nullptr : &previous_flow;
     measure.lbm_end = &flow;
     nlohmann::json props = measure_properties(image, measure);
@@ -90,6 +95,7 @@ DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
   json["sphere_growth"] = request.voxelize.growth;
   json["voxelisation"] = voxel_rule_text(request.voxelize.rule);
   json["compressed_height"] = kCompressedHeightText;
+  json["fractal_box_sides"] = "every state's fractal dimension counts boxes of the sides of the rest state's grid";
   json["porosity_of_sphere_union"] = kUnionPorosityText;
   json["normalisation"] = request.image ? "normalised_by_model_rest: by the DEM model's strain-0 image (its volume loss is not a "
                                           "strain effect); normalised_by_image: by the model's source image"

@@ -143,20 +143,23 @@ std::vector<Lacunarity> lacunarity(const meshing::VoxelImage& image, const std::
   return out;
 }
 
+std::vector<std::size_t> box_counting_sides(std::int64_t smallest) {
+  std::vector<std::size_t> sides;
+  if (smallest >= 10) {
+    for (int s = 0; s < 10; ++s) {
+      const double e = 1.0 + (std::log10(double(smallest)) - 1.0) * s / 9.0;
+      const auto side = s == 9 ? std::size_t(smallest) : std::size_t(std::floor(std::pow(10.0, e) + 1e-9));
+      if (sides.empty() || sides.back() != side) sides.push_back(side);
+    }
+  } else {
+    for (std::size_t side = 1; side <= std::size_t(smallest); side *= 2) sides.push_back(side);
+  }
+  return sides;
+}
+
 FractalDimension fractal_dimension(const meshing::VoxelImage& image, std::vector<std::size_t> sides) {
   FractalDimension out;
-  const std::int64_t smallest = std::min({image.nx(), image.ny(), image.nz()});
-  if (sides.empty()) {
-    if (smallest >= 10) {  // numpy's unique(int(logspace(1, log10(n), 10))), the last side n itself
-      for (int s = 0; s < 10; ++s) {
-        const double e = 1.0 + (std::log10(double(smallest)) - 1.0) * s / 9.0;
-        const auto side = s == 9 ? std::size_t(smallest) : std::size_t(std::floor(std::pow(10.0, e) + 1e-9));
-        if (sides.empty() || sides.back() != side) sides.push_back(side);
-      }
-    } else {
-      for (std::size_t side = 1; side <= std::size_t(smallest); side *= 2) sides.push_back(side);
-    }
-  }
+  if (sides.empty()) sides = box_counting_sides(std::min({image.nx(), image.ny(), image.nz()}));
   const PoreCounts counts(image);
   std::vector<double> log_inverse_side, log_boxes;
   for (const std::size_t side : sides) {

@@ -110,7 +110,7 @@ nlohmann::json measure_properties(const meshing::VoxelImage& image, const Measur
                        {"definition", "gliding box <M^2>/<M>^2 of the pore voxels M in a box; value = (that - 1) phi / (1 - phi)"}};
   }
   if (wanted("fractal_dimension")) {
-    const FractalDimension d = fractal_dimension(image);
+    const FractalDimension d = fractal_dimension(image, options.fractal_sides);
     j["fractal_dimension"] = {{"value", d.value}, {"box_sides", d.sides}, {"boxes", d.boxes}, {"units", "1"},
                               {"definition", "least-squares slope of ln N(s) against ln 1/s, N(s) = tiled boxes holding both phases"}};
   }

@@ -120,6 +120,26 @@ TEST(Descriptors, FractalDimensionOfAPlaneIsTwoAndOfAFilledMixtureThree) {
             (std::vector<std::size_t>{10, 13, 19, 27, 37, 52, 73, 102, 143, 200}));
 }
 
+// A compressed DEM state is one layer lower than its rest state (measure_deformed_states). Box-counted with sides
+// from its own height, the largest boxes tile the full faces with one-voxel slivers and D falls; with the rest
+// state's sides (what the deformed states use) one layer less leaves D as it was.
+TEST(Descriptors, OneLayerLessKeepsTheFractalDimensionWithTheRestStatesSides) {
+  meshing::VoxelImage rest = image_of(100, 100, 100, 0);
+  for (std::int64_t k = 0; k < 100; ++k)
+    for (std::int64_t j = 0; j < 100; ++j)
+      for (std::int64_t i = 0; i < 100; ++i)
+        rest.data[rest.index(i, j, k)] = std::sin(i / 5.0) + std::sin(j / 7.0) + std::sin(k / 6.0) + 0.4 * std::sin((i + 2 * j) / 3.0) > 0.3;
+  meshing::VoxelImage lower = rest;
+  lower.dims[2] = 99;
+  lower.data.resize(lower.size());
+  const double d_rest = fractal_dimension(rest).value;
+  const double d_own = fractal_dimension(lower).value;
+  const double d_rest_sides = fractal_dimension(lower, box_counting_sides(100)).value;
+  EXPECT_EQ(box_counting_sides(100), fractal_dimension(rest).sides);
+  EXPECT_NEAR(d_rest_sides, d_rest, 0.005) << d_own;
+  EXPECT_GT(std::abs(d_own - d_rest), 4 * std::abs(d_rest_sides - d_rest)) << d_own << " " << d_rest << " " << d_rest_sides;
+}
+
 TEST(Descriptors, SuccolarityWeighsTheWetBoxesByTheirDepth) {
   meshing::VoxelImage open = image_of(10, 10, 10, 0);
   EXPECT_NEAR(succolarity(open).value, 1.0, 1e-15);

@@ -42,14 +42,17 @@ std::vector<Lacunarity> lacunarity(const meshing::VoxelImage& image, const std::
 
 /// Box-counting dimension of the pore-solid interface (properties.md §4.4, PoreSpy's default): boxes of the
 /// sides given tile the image from the origin (partial boxes at the far faces included), N(s) = boxes holding
-/// both phases, D = the least-squares slope of ln N against ln(1/s). Sides: PoreSpy's ten log-spaced ones from
-/// 10 to the smallest dimension when empty.
+/// both phases, D = the least-squares slope of ln N against ln(1/s). Sides: box_counting_sides of the image's
+/// smallest dimension when empty.
 struct FractalDimension {
   std::vector<std::size_t> sides;
   std::vector<std::size_t> boxes;  ///< N(s)
   double value = 0;
 };
 FractalDimension fractal_dimension(const meshing::VoxelImage& image, std::vector<std::size_t> sides = {});
+/// PoreSpy's box sides for an image whose smallest dimension is `smallest`: numpy's unique(int(logspace(1,
+/// log10(n), 10))), the last side n itself; powers of two up to n below 10.
+std::vector<std::size_t> box_counting_sides(std::int64_t smallest);
 
 /// Pore voxels joined through face neighbours to the face x = `face` (0 or nx - 1), the domain not periodic:
 /// 1 per wet voxel. Shared by succolarity (the flood from x = 0) and the LBM (the pore space joining both faces).

@@ -20,6 +20,7 @@ struct MeasureOptions {
   bool progress = true;                ///< the LBM's progress lines on the terminal
   const LbmWarmStart* lbm_start = nullptr;  ///< the LBM starts from these populations (lbm_permeability)
   LbmWarmStart* lbm_end = nullptr;          ///< ... and leaves its final ones here
+  std::vector<std::size_t> fractal_sides;   ///< box sides of the fractal dimension; empty: from the image's size
 };
 
 /// porosity, specific_surface_area, characteristic_lengths, lacunarity, fractal_dimension, succolarity, permeability.
