@@ -66,6 +66,22 @@ TEST(ResolvedCase, QuickTableMergesOnlyWithQuick) {
   EXPECT_EQ(quick.loading.strains, (std::vector<double>{0, 0.02}));
 }
 
+TEST(ResolvedCase, TablesUnderDottedKeysMergeWhereTheyNameAndAnInlineTableReplacesATable) {
+  const fs::path src = dir() / "t.toml";
+  std::ofstream(src) << "[spheres]\neps = [0.5, 1.0]\nreference = { eps = 0.5 }\n"
+                        "[quick]\n\"spheres.reference\" = { eps = 1.0 }\n\"spheres.limits.upper\" = { r = 4 }\n";
+  const std::string out = (dir() / "t.resolved.toml").string();
+  write_resolved_case(src.string(), true, {}, out);
+  toml::table resolved = toml::parse_file(out);
+  EXPECT_EQ(resolved["spheres"]["reference"]["eps"].value<double>(), 1.0);
+  EXPECT_EQ(resolved["spheres"]["limits"]["upper"]["r"].value<double>(), 4.0);
+  EXPECT_FALSE(resolved.contains("spheres.reference"));
+  write_resolved_case(src.string(), false, {"spheres.reference={eps=1.0}"}, out);
+  resolved = toml::parse_file(out);
+  EXPECT_EQ(resolved["spheres"]["reference"]["eps"].value<double>(), 1.0);
+  EXPECT_THROW(write_resolved_case(src.string(), false, {"spheres.reference=1.0"}, out), InputError);  // a value for a table
+}
+
 TEST(ResolvedCase, MalformedAssignmentsAreRefused) {
   const std::string src = std::string(DEMFEM_CASES_DIR) + "/fcc.toml";
   const std::string out = (dir() / "bad.toml").string();

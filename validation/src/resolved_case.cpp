@@ -22,7 +22,8 @@ void set_dotted(toml::table& root, const std::string& key, const toml::node& val
     const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
     if (part.empty()) throw InputError(fmt::format("malformed key '{}'", key));
     if (dot == std::string::npos) {
-      if (const toml::node* existing = table->get(part); existing && existing->is_table())
+      // A table gives way only to a table (--set spheres.reference={eps=1}), never to a value (--set dem=3).
+      if (const toml::node* existing = table->get(part); existing && existing->is_table() && !value.is_table())
         throw InputError(fmt::format("'{}' is a table, not a value", key));
       table->insert_or_assign(part, value);
       return;

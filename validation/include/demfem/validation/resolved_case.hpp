@@ -10,7 +10,8 @@ namespace demfem::validation {
 
 /// Writes the resolved case to out_path. `key` is a dotted path such as `dem.bond_modulus` or
 /// `spheres.eps`; `value` is TOML (`0.9`, `true`, `"clamped"`, `[0, 0.01]`) or a bare word taken as
-/// a string. InputError for a malformed assignment, a key that would replace a table, or a
+/// a string. InputError for a malformed assignment, a value that would replace a table (an inline table
+/// replaces one), or a
 /// `[quick]` entry that is not a dotted key.
 void write_resolved_case(const std::string& case_path, bool quick, const std::vector<std::string>& assignments,
                          const std::string& out_path);
