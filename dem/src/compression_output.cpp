@@ -163,6 +163,9 @@ nlohmann::json CompressionRun::summary() const {
   j["loaded_area"] = area_;
   j["spheres_off_the_load_path"] = spheres_off_load_path_;
   j["bonds_span_plates"] = bonds_span_plates_;
+  j["affine_modulus"] = {{"value", affine_modulus_},
+                         {"definition", "the initial bonds under a uniform axial strain (Voigt's affine estimate; plate and other contacts left "
+                                        "out): sum d^2 [k_n n_z^4 + k_s n_z^2 (1 - n_z^2)] / (loaded area x height)"}};
   j["transit_time"] = transit_time_;
   j["loading_velocity"] = loading_velocity_;
   j["ramp_time"] = ramp_time_;

@@ -160,6 +160,7 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
   clamp_plate_spheres(bottom, top);
   system_->initialize();
   set_loaded_area(bottom, top);
+  set_affine_modulus();
 
   top_wall_start_ = top;
   if (request_.control_point_carriers.empty()) {
@@ -229,6 +230,31 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
 CompressionRun::~CompressionRun() = default;
 
 double CompressionRun::plate_reach() const { return request_.params.engine.contact_reference_gap + 1e-9 * height_; }
+
+// The modulus the initial bonds would give if every sphere followed a uniform axial strain e (Voigt's affine
+// estimate): a bond of branch d n stretches by e d n_z^2 along n and slides by e d n_z (e_z - n_z n), so
+// sigma_zz = e / V sum_b d^2 [k_n n_z^4 + k_s n_z^2 (1 - n_z^2)], with k_n, k_s the parallel bond's and its linear
+// group's stiffnesses (Potyondy & Cundall 2004, eqs. 6-7) and V = loaded area x height; the plate contacts are
+// left out. Where the sections follow the packing (the surface-gap rule's pi min(R)^2) this sum sets how the
+// modulus moves with the sphere model (README, "Modulus over the sphere model").
+void CompressionRun::set_affine_modulus() {
+  const Particles& p = system_->particles();
+  const Periodicity& periodic = system_->periodicity();
+  double sum = 0;
+  for (const Bond& b : system_->bonds()) {
+    const std::size_t i = static_cast<std::size_t>(b.pair.i), j = static_cast<std::size_t>(b.pair.j);
+    Vec3 branch = p.position[j] - p.position[i];
+    branch.x += b.pair.shift_x * periodic.length[0];
+    branch.y += b.pair.shift_y * periodic.length[1];
+    const double d2 = norm2(branch);
+    if (!(d2 > 0)) continue;
+    const double nz2 = branch.z * branch.z / d2;
+    const BondSection section = make_bond_section(request_.params.engine.bond, b.area_radius, b.stiffness_length);
+    const double kn = section.normal_stiffness() + b.linear.kn, ks = section.shear_stiffness() + b.linear.ks;
+    sum += d2 * (kn * nz2 * nz2 + ks * nz2 * (1 - nz2));
+  }
+  affine_modulus_ = area_ > 0 && height_ > 0 ? sum / (area_ * height_) : 0.0;
+}
 
 // Loaded area: the x-y extent of the spheres on a path of bonds or neighbour pairs (the engine's lists: pairs
 // within the contact range and its skin) between the plates, so that spheres nothing ties to the sample (a

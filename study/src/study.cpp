@@ -127,6 +127,7 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
                        {"volume_loss", spheres.volume_loss.value},
                        {"iou", spheres.agreement.iou}}},
           {"dem", {{"bonds", summary["bonds"]}, {"steps", summary["steps"]}, {"modulus", summary["modulus"]},
+                   {"affine_modulus", summary["affine_modulus"]["value"]},
                    {"records_not_in_equilibrium", summary.value("records_not_in_equilibrium", 0)}}},
           {"lbm_not_converged_at_strains", lbm_not_converged},
           {"rows", rows},
@@ -153,7 +154,7 @@ nlohmann::json write_models(const StudySpec& spec, const std::vector<SampleSpec>
   std::vector<Cell> cells(std::max<std::size_t>(1, spec.sphere_models.size()));
   const fs::path partial = out / fmt::format("models.csv.{}.partial", ::getpid());
   std::ofstream csv(partial);
-  csv << "sample,rock,origin_x,origin_y,origin_z,eps,r_max,r_min,auto_model,spheres,volume_loss,iou,bonds,modulus,modulus_ratio\n";
+  csv << "sample,rock,origin_x,origin_y,origin_z,eps,r_max,r_min,auto_model,spheres,volume_loss,iou,bonds,modulus,modulus_ratio,affine_modulus\n";
   const auto field = [](const nlohmann::json& v) { return v.is_number() ? fmt::format("{:.9g}", v.get<double>()) : std::string(); };
   for (std::size_t i = 0; i < samples.size(); ++i) {
     if (!complete(i)) continue;
@@ -162,9 +163,9 @@ nlohmann::json write_models(const StudySpec& spec, const std::vector<SampleSpec>
     const nlohmann::json& m = r["spheres"];
     const double e = modulus(r);
     const double ratio = reference.count(s.subvolume) ? e / reference[s.subvolume] : std::nan("");
-    csv << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", s.id, r["rock"].get<std::string>(), s.origin[0], s.origin[1], s.origin[2],
+    csv << fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", s.id, r["rock"].get<std::string>(), s.origin[0], s.origin[1], s.origin[2],
                        field(m["eps"]), field(m["r_max"]), field(m["r_min"]), m["auto"].get<bool>() ? 1 : 0, m["count"].get<std::size_t>(),
-                       field(m["volume_loss"]), field(m["iou"]), r["dem"]["bonds"].get<std::size_t>(), field(e), field(ratio));
+                       field(m["volume_loss"]), field(m["iou"]), r["dem"]["bonds"].get<std::size_t>(), field(e), field(ratio), field(r["dem"].value("affine_modulus", nlohmann::json())));
     Cell& c = cells[s.model];
     ++c.samples;
     c.spheres += m["count"].get<double>(), c.bonds += r["dem"]["bonds"].get<double>(), c.modulus += e;

@@ -77,6 +77,10 @@ TEST(DemCompression, BondedCubicBlockMatchesItsSpringChains) {
     const double expected = nz / compliance;
     const double measured = run.summary()["modulus"]["value"];  // over 0.0025 .. 0.0075 from the held records
     EXPECT_NEAR(measured, expected, 0.01 * expected) << "lateral boundary " << static_cast<int>(lateral);
+    // The bonds' affine estimate: only the 4 x 4 x 7 z-bonds (branch 1, n_z = 1) count (the lateral ones have
+    // n_z = 0), over the loaded 4 x 4 x nz box; the wall contacts are not bonds and are left out.
+    const double affine = 112 * chain_k / (16.0 * nz);
+    EXPECT_NEAR(run.summary()["affine_modulus"]["value"].get<double>(), affine, 1e-9 * affine);
     EXPECT_GE(run.strain(), 0.01);
     EXPECT_EQ(run.rows().back().bonds_broken, 0);
   }

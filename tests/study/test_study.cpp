@@ -135,7 +135,7 @@ TEST(Study, ModulusGridRunsEveryModelAndDividesByTheReferenceCell) {
   const auto rows = csv_rows(dir / "grid" / "models.csv");
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_EQ(rows[0], (std::vector<std::string>{"sample", "rock", "origin_x", "origin_y", "origin_z", "eps", "r_max", "r_min", "auto_model",
-                                                "spheres", "volume_loss", "iou", "bonds", "modulus", "modulus_ratio"}));
+                                                "spheres", "volume_loss", "iou", "bonds", "modulus", "modulus_ratio", "affine_modulus"}));
   std::map<std::string, std::vector<std::string>> by_eps;
   for (std::size_t r = 1; r < rows.size(); ++r) by_eps[rows[r][5]] = rows[r];
   ASSERT_EQ(by_eps.size(), 2u);
@@ -149,6 +149,8 @@ TEST(Study, ModulusGridRunsEveryModelAndDividesByTheReferenceCell) {
   EXPECT_GT(std::stod(fine[12]) / std::stod(fine[9]), std::stod(coarse[12]) / std::stod(coarse[9]));
   EXPECT_GT(std::stod(fine[14]), 2.0);
   EXPECT_NEAR(std::stod(fine[14]), std::stod(fine[13]) / std::stod(coarse[13]), 1e-6 * std::stod(fine[14]));
+  // The bonds' affine estimate moves with the model as the modulus does.
+  EXPECT_GT(std::stod(fine[15]) / std::stod(coarse[15]), 2.0);
   const nlohmann::json grid = demfem::read_json((dir / "grid" / "study.json").string())["sphere_model_grid"];
   ASSERT_EQ(grid["cells"].size(), 2u);
   EXPECT_EQ(grid["reference"]["eps"], 1.4);

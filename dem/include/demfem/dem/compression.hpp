@@ -164,6 +164,7 @@ class CompressionRun {
  private:
   void clamp_plate_spheres(double bottom, double top);
   void set_loaded_area(double bottom, double top);
+  void set_affine_modulus();
   /// The largest surface gap at which a sphere touches a plate plane: the contact reference gap g_r, the range
   /// of the sphere-wall contact, plus 1e-9 x the sample height for round-off.
   double plate_reach() const;
@@ -196,6 +197,7 @@ class CompressionRun {
   double height_ = 0, area_ = 0, top_wall_start_ = 0;
   std::size_t spheres_off_load_path_ = 0;  ///< spheres of clusters that touch at most one plate
   bool bonds_span_plates_ = false;         ///< a path of initial bonds joins the plates
+  double affine_modulus_ = 0;              ///< the initial bonds' affine (Voigt) axial modulus, set_affine_modulus
   double loading_velocity_ = 0, ramp_time_ = 0, transit_time_ = 0;
   std::int64_t row_interval_ = 1;
   std::vector<Vec3> previous_displacements_, current_displacements_;  // per step, reused
