@@ -43,6 +43,48 @@ void write_json_atomically(const fs::path& path, const nlohmann::json& json) {
   fs::rename(partial, path);
 }
 
+struct MeasuredStates {
+  nlohmann::json rows = nlohmann::json::array();               ///< strain, property, value, normalised
+  nlohmann::json lbm_not_converged = nlohmann::json::array();  ///< strains whose LBM did not settle
+};
+
+/// Every DEM state of a sample voxelised and measured, as the study's rows (normalised by the sample's strain 0).
+MeasuredStates measure_states(const StudySpec& spec, const SampleSpec& sample, const meshing::Dims& dims, const std::string& dem_dir,
+                              const fs::path& dir) {
+  properties::DeformedStatesRequest states;
+  states.dem_dir = dem_dir;
+  states.strains = spec.strains;
+  states.grid = properties::SampleGrid{{0, 0, 0}, dims};
+  states.measure.only = properties::parse_property_list(spec.measure, "properties.measure");
+  states.voxelize = spec.voxelize;
+  states.voxel_size_m = spec.rocks[sample.rock].voxel_size_m;
+  states.measure.progress = false;  // samples run side by side: the study prints one line per sample
+  states.out_dir = (dir / "properties").string();
+  const properties::DeformedStates measured = properties::measure_deformed_states(states);
+  MeasuredStates out;
+  out.lbm_not_converged = measured.lbm_not_converged;
+  nlohmann::json rest;
+  for (const nlohmann::json& state : measured.states) {
+    const double strain = state["strain"].get<double>();
+    nlohmann::json values = {{"porosity_of_sphere_union", state["porosity_of_sphere_union"]}};
+    // A flow that did not settle gives no permeability and no tortuosity: left out of the table (and so of every
+    // statistic) and listed in the result and in study.json.
+    const bool settled = std::find(measured.lbm_not_converged.begin(), measured.lbm_not_converged.end(), strain) ==
+                         measured.lbm_not_converged.end();
+    for (const std::string& key : properties::scalar_property_keys())
+      if (state["properties"].contains(key) && state["properties"][key]["value"].is_number() &&
+          (settled || (key != "permeability_voxel2" && key != "permeability_m2" && key != "tortuosity")))
+        values[key] = state["properties"][key]["value"];
+    if (strain == 0.0) rest = values;
+    for (const auto& [key, value] : values.items()) {
+      const double v = value.get<double>();
+      const double r = rest.contains(key) ? rest[key].get<double>() : std::nan("");
+      out.rows.push_back({{"strain", strain}, {"property", key}, {"value", v}, {"normalised", r != 0 ? nlohmann::json(v / r) : nlohmann::json(nullptr)}});
+    }
+  }
+  return out;
+}
+
 /// One subvolume through the whole chain; its result JSON (written by the caller). Runs on one thread.
 nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock, const SampleSpec& sample, const fs::path& dir) {
   const double t0 = wall_seconds();
@@ -77,39 +119,7 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
   run.write_outputs();
   const double dem_s = wall_seconds() - t0;
 
-  nlohmann::json rows = nlohmann::json::array(), lbm_not_converged = nlohmann::json::array();
-  if (spec.measure_states) {
-    properties::DeformedStatesRequest states;
-    states.dem_dir = request.out_dir;
-    states.strains = spec.strains;
-    states.grid = properties::SampleGrid{{0, 0, 0}, solid.dims};
-    states.measure.only = properties::parse_property_list(spec.measure, "properties.measure");
-    states.voxelize = spec.voxelize;
-    states.voxel_size_m = spec.rocks[sample.rock].voxel_size_m;
-    states.measure.progress = false;  // samples run side by side: the study prints one line per sample
-    states.out_dir = (dir / "properties").string();
-    const properties::DeformedStates measured = properties::measure_deformed_states(states);
-    lbm_not_converged = measured.lbm_not_converged;
-    nlohmann::json rest;
-    for (const nlohmann::json& state : measured.states) {
-      const double strain = state["strain"].get<double>();
-      nlohmann::json values = {{"porosity_of_sphere_union", state["porosity_of_sphere_union"]}};
-      // A flow that did not settle gives no permeability and no tortuosity: left out of the table (and so of every
-      // statistic) and listed in the result and in study.json.
-      const bool settled = std::find(measured.lbm_not_converged.begin(), measured.lbm_not_converged.end(), strain) ==
-                           measured.lbm_not_converged.end();
-      for (const std::string& key : properties::scalar_property_keys())
-        if (state["properties"].contains(key) && state["properties"][key]["value"].is_number() &&
-            (settled || (key != "permeability_voxel2" && key != "permeability_m2" && key != "tortuosity")))
-          values[key] = state["properties"][key]["value"];
-      if (strain == 0.0) rest = values;
-      for (const auto& [key, value] : values.items()) {
-        const double v = value.get<double>();
-        const double r = rest.contains(key) ? rest[key].get<double>() : std::nan("");
-        rows.push_back({{"strain", strain}, {"property", key}, {"value", v}, {"normalised", r != 0 ? nlohmann::json(v / r) : nlohmann::json(nullptr)}});
-      }
-    }
-  }
+  const MeasuredStates measured = spec.measure_states ? measure_states(spec, sample, solid.dims, request.out_dir, dir) : MeasuredStates{};
   const nlohmann::json summary = run.summary();
   return {{"id", sample.id},
           {"rock", spec.rocks[sample.rock].name},
@@ -129,8 +139,8 @@ nlohmann::json run_sample(const StudySpec& spec, const meshing::VoxelImage& rock
           {"dem", {{"bonds", summary["bonds"]}, {"steps", summary["steps"]}, {"modulus", summary["modulus"]},
                    {"affine_modulus", summary["affine_modulus"]["value"]},
                    {"records_not_in_equilibrium", summary.value("records_not_in_equilibrium", 0)}}},
-          {"lbm_not_converged_at_strains", lbm_not_converged},
-          {"rows", rows},
+          {"lbm_not_converged_at_strains", measured.lbm_not_converged},
+          {"rows", measured.rows},
           {"wall_s", {{"dem", dem_s}, {"total", wall_seconds() - t0}}}};
 }
 
