@@ -46,6 +46,15 @@ using LaneMask = Lane::mask_type;
 using LaneVec = Vec3T<Lane>;
 constexpr int kLanes = static_cast<int>(Lane::size());
 
+// The pack kernels are flattened so the lanes stay in registers. Under AddressSanitizer every inlined
+// temporary keeps a stack slot of its own with red zones, which made one pack's frame 140 kB whose shadow
+// is cleared on every call (the sanitized DEM ran 130x slower than Release); there they stay calls.
+#if defined(__SANITIZE_ADDRESS__)
+#define DEMFEM_PACK_KERNEL
+#else
+#define DEMFEM_PACK_KERNEL __attribute__((flatten))
+#endif
+
 /// Lane t = value(t) for t < kLanes (built in registers, one insert per lane).
 template <class Value>
 Lane pack(Value value) {
@@ -383,7 +392,7 @@ void DemSystem::prefetch_pieces(const std::vector<PairKey>& pairs, std::size_t f
 
 // One pack of bonds (parallel bond plus its linear group, dem-model.md §1.4-§1.5), delivered in bond order.
 template <bool kOffsetContacts>
-__attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
+DEMFEM_PACK_KERNEL void DemSystem::bond_pack(std::int32_t first, std::int32_t lo, std::int32_t hi,
                                                    double increment_dt, const BondStrength& strength) {
   const PackIndex index(first, lo, hi);
   BondColumns& bonds = bonds_;
@@ -458,7 +467,7 @@ __attribute__((flatten)) void DemSystem::bond_pack(std::int32_t first, std::int3
 // §1.3-§1.4). A contact is engaged below the reference gap; it gets its stiffness length when it engages and
 // loses it (and its history) when it separates, which happens in scalar code since it is rare.
 template <class Law>
-__attribute__((flatten)) void DemSystem::contact_pack(const typename Law::Params& law, std::int32_t first,
+DEMFEM_PACK_KERNEL void DemSystem::contact_pack(const typename Law::Params& law, std::int32_t first,
                                                       std::int32_t lo, std::int32_t hi, double increment_dt) {
   const PackIndex index(first, lo, hi);
   ContactColumns& contacts = contacts_;

@@ -106,7 +106,7 @@ void add_commands(CLI::App& app, int& exit_code) {
     meshing::ImageArgs image;
     std::string out, only;
     std::size_t correlation_range = 50;
-    std::string precision = "single", field;
+    std::string precision = "single", field, wall_spheres;
     LbmOptions lbm;
   };
   auto args = std::make_shared<Args>();
@@ -131,6 +131,9 @@ void add_commands(CLI::App& app, int& exit_code) {
                   "write the steady velocity field: PREFIX.vti (ParaView), PREFIX_section.csv and .png (section z = nz/2)");
   cmd->add_flag("--lbm-periodic-sides", args->lbm.periodic_sides,
                "LBM: y and z periodic too (a periodic sample, e.g. a sphere array); default: bounce-back walls there");
+  cmd->add_option("--lbm-wall-spheres", args->wall_spheres,
+                  "sphere CSV (x,y,z,r in the image's voxel box) whose union is the image's solid: the LBM bounces back at "
+                  "their surfaces (interpolated, Bouzidi et al. 2001) instead of halfway between voxels");
   cmd->add_option("--lbm-precision", args->precision, "LBM populations: single (stored as deviations from rest) or double")
       ->check(CLI::IsMember({"single", "double"}))
       ->capture_default_str();
@@ -139,6 +142,7 @@ void add_commands(CLI::App& app, int& exit_code) {
     const double t0 = wall_seconds();
     const std::set<std::string> only = parse_property_list(args->only, "--only");
     args->lbm.single_precision = args->precision == "single";
+    if (!args->wall_spheres.empty()) args->lbm.wall_spheres = read_spheres_csv(args->wall_spheres);
     args->lbm.validate();
     const meshing::VoxelImage image = args->image.read();
     if (porosity(image) == 0.0)

@@ -119,18 +119,156 @@ PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) 
   return lattice;
 }
 
+/// Interpolated bounce-back on the links from a cell c into the solid along d whose wall lies at a fraction q
+/// of the link: the central linear interpolation (CLI) of Ginzburg, Verhaeghe & d'Humieres (2008), with which
+/// the two-relaxation-time k does not depend on tau, for the population coming back,
+///   f_opp(d)(c) = f*_d(c) + kappa [f*_d(c - c_d) - f*_opp(d)(c)],  kappa = (1 - 2q) / (1 + 2q)
+/// (f* post-collision; q = 1/2 is halfway bounce-back). Where c - c_d is solid too the linear rule of Bouzidi,
+/// Firdaouss & Lallemand (2001) for q >= 1/2 stands in, f*_d(c) / 2q + (1 - 1/2q) f*_opp(d)(c), and halfway
+/// for q < 1/2. After either step of the AA pattern every one of these sits where its next reader finds it: the
+/// halfway value f*_d(c) in the slot of the link's own returning population (`target`), the other two in the
+/// slots through which they stream to a fluid cell (`behind`, `opposite`, which depend on the step's parity).
+/// So each link is a weighted sum of three stored values written over the halfway one (equal rest weights: the
+/// deviations combine alike). The rule creates or destroys the mass it returns beyond the halfway value; the
+/// cell's rest population gives it back, so mass is conserved (the plane fluxes of the convergence test stay
+/// exact) and momentum untouched. A cell's links are read before any is written: the `opposite` of one can be
+/// the `target` of another of the same cell (a one-voxel gap between two walls), never of another cell.
+struct WallLinks {
+  std::vector<std::uint32_t> target;
+  std::vector<std::uint32_t> behind[2], opposite[2];  ///< [0]: after an odd step (natural layout), [1]: after an even one
+  std::vector<std::array<double, 3>> weight;          ///< of target, behind, opposite (sum 1)
+  std::vector<std::uint32_t> cell;                    ///< cells with links, ascending
+  std::vector<std::uint32_t> first;                   ///< cell i's links are first[i] .. first[i + 1] - 1
+  std::size_t size() const { return target.size(); }
+};
+
+/// Where the incoming population e of cell c is stored after an odd step (its own slot) and after an even one
+/// (the slot its neighbour upstream wrote it to, or its own opposite slot after a bounce-back).
+std::uint32_t incoming_after_odd(const PoreLattice& lattice, int e, std::size_t c) {
+  return std::uint32_t(std::size_t(e) * lattice.cells + c);
+}
+std::uint32_t incoming_after_even(const PoreLattice& lattice, int e, std::size_t c) {
+  return e == 0 ? std::uint32_t(c) : lattice.exchange(opposite(e), c);
+}
+
+/// Entry of the segment p + t v (t in [0, 1]) into sphere (centre m, radius r), or 2 when it does not enter;
+/// -1 when p lies inside (a pore voxel's centre in the solid: image and spheres disagree).
+double link_entry(const std::array<double, 3>& p, const std::array<double, 3>& v, const std::array<double, 3>& m, double r) {
+  const double ax = p[0] - m[0], ay = p[1] - m[1], az = p[2] - m[2];
+  const double c = ax * ax + ay * ay + az * az - r * r;
+  if (c < -1e-9 * r * r) return -1;
+  const double a = v[0] * v[0] + v[1] * v[1] + v[2] * v[2], b = ax * v[0] + ay * v[1] + az * v[2];
+  const double discriminant = b * b - a * c;
+  if (b >= 0 || discriminant < 0) return 2;
+  const double t = (-b - std::sqrt(discriminant)) / a;
+  return t <= 1 + 1e-9 ? std::max(t, 0.0) : 2;
+}
+
+WallLinks wall_links(const meshing::VoxelImage& image, const PoreLattice& lattice, const LbmOptions& options) {
+  WallLinks links;
+  if (options.wall_spheres.empty()) return links;
+  const std::int64_t n[3] = {image.nx(), image.ny(), image.nz()};
+  const bool periodic[3] = {true, options.periodic_sides, options.periodic_sides};
+  // Spheres (and their periodic images) binned by the cells of edge kBin their box, grown by the longest link,
+  // overlaps: a cell's bin lists every sphere one of its links can enter.
+  constexpr std::int64_t kBin = 4;
+  const std::int64_t bins[3] = {(n[0] + kBin - 1) / kBin, (n[1] + kBin - 1) / kBin, (n[2] + kBin - 1) / kBin};
+  std::vector<std::vector<std::array<double, 5>>> bin(std::size_t(bins[0] * bins[1] * bins[2]));
+  for (const Sphere& s : options.wall_spheres)
+    for (int sx = -1; sx <= 1; ++sx)
+      for (int sy = -1; sy <= 1; ++sy)
+        for (int sz = -1; sz <= 1; ++sz) {
+          const int shift[3] = {sx, sy, sz};
+          // The last entry marks a periodic image: the image's solid is the spheres' union inside the box, so only a
+          // sphere itself can contradict a pore voxel, and its images only give the walls of links across the faces.
+          std::array<double, 5> at{s.x + sx * double(n[0]), s.y + sy * double(n[1]), s.z + sz * double(n[2]), s.r,
+                                   double(sx != 0 || sy != 0 || sz != 0)};
+          std::int64_t lo[3], hi[3];
+          bool inside = true;
+          for (int a = 0; a < 3; ++a) {
+            if (shift[a] != 0 && !periodic[a]) inside = false;
+            lo[a] = std::max<std::int64_t>(0, std::int64_t(std::floor((at[std::size_t(a)] - s.r - 1.5) / kBin)));
+            hi[a] = std::min<std::int64_t>(bins[a] - 1, std::int64_t(std::floor((at[std::size_t(a)] + s.r + 1.5) / kBin)));
+            if (lo[a] > hi[a]) inside = false;
+          }
+          if (!inside) continue;
+          for (std::int64_t k = lo[2]; k <= hi[2]; ++k)
+            for (std::int64_t j = lo[1]; j <= hi[1]; ++j)
+              for (std::int64_t i = lo[0]; i <= hi[0]; ++i) bin[std::size_t((k * bins[1] + j) * bins[0] + i)].push_back(at);
+        }
+  for (std::size_t c = 0; c < lattice.cells; ++c) {
+    const std::int64_t v = lattice.voxel[c], i = v % n[0], j = v / n[0] % n[1], k = v / (n[0] * n[1]);
+    for (int d = 1; d < kQ; ++d) {
+      if (lattice.fluid_neighbour(d, c)) continue;
+      std::int64_t at[3] = {i + kVx[d], j + kVy[d], k + kVz[d]};
+      bool in_box = true, across_a_face = false;
+      for (int a = 0; a < 3; ++a) {
+        across_a_face = across_a_face || at[a] < 0 || at[a] >= n[a];
+        if (periodic[a]) at[a] = (at[a] % n[a] + n[a]) % n[a];
+        in_box = in_box && at[a] >= 0 && at[a] < n[a];
+      }
+      // The side faces, and pore voxels the flow does not reach, keep the halfway rule.
+      if (!in_box || image.data[std::size_t(image.index(at[0], at[1], at[2]))] == 0) continue;
+      const std::array<double, 3> p{i + 0.5, j + 0.5, k + 0.5}, dir{double(kVx[d]), double(kVy[d]), double(kVz[d])};
+      double q = 2;
+      for (const std::array<double, 5>& s : bin[std::size_t(((k / kBin) * bins[1] + j / kBin) * bins[0] + i / kBin)]) {
+        const double t = link_entry(p, dir, {s[0], s[1], s[2]}, s[3]);
+        if (t < 0 && s[4] != 0) continue;
+        if (t < 0)
+          throw InputError(fmt::format("lbm wall spheres: the pore voxel ({}, {}, {}) has its centre in the sphere at ({}, {}, {}) "
+                                       "of radius {}: the image is not the spheres' union",
+                                       i, j, k, s[0], s[1], s[2], s[3]));
+        q = std::min(q, t);
+      }
+      // Across a periodic face of an image that is not periodic there (a sphere cut by the face, none at the other
+      // side) the solid ends at the face: halfway.
+      if (q > 1 && across_a_face) continue;
+      if (q > 1)
+        throw InputError(fmt::format("lbm wall spheres: the solid voxel ({}, {}, {}) next to the pore lies in no sphere: the image "
+                                     "is not the spheres' union",
+                                     at[0], at[1], at[2]));
+      const bool behind_is_fluid = lattice.fluid_neighbour(opposite(d), c);
+      std::array<double, 3> w;
+      if (behind_is_fluid) {
+        const double kappa = (1 - 2 * q) / (1 + 2 * q);
+        w = {1, kappa, -kappa};
+      } else if (q >= 0.5) {
+        w = {0.5 / q, 0, 1 - 0.5 / q};
+      } else {
+        continue;  // nothing to interpolate with: halfway
+      }
+      if (links.cell.empty() || links.cell.back() != c) {
+        links.cell.push_back(std::uint32_t(c));
+        links.first.push_back(std::uint32_t(links.size()));
+      }
+      const std::size_t behind = lattice.exchange(opposite(d), c) % lattice.cells;
+      links.target.push_back(incoming_after_odd(lattice, opposite(d), c));
+      links.weight.push_back(w);
+      links.behind[0].push_back(incoming_after_odd(lattice, d, c));
+      links.behind[1].push_back(incoming_after_even(lattice, d, c));
+      // f*_opp(d)(c) streams to c - c_d, or comes back to c itself when that is solid too.
+      links.opposite[0].push_back(behind_is_fluid ? incoming_after_odd(lattice, opposite(d), behind) : incoming_after_odd(lattice, d, c));
+      links.opposite[1].push_back(behind_is_fluid ? incoming_after_even(lattice, opposite(d), behind) : incoming_after_even(lattice, d, c));
+    }
+  }
+  links.first.push_back(std::uint32_t(links.size()));
+  return links;
+}
+
 /// The AA pattern in place on one array of kQ x cells populations (structure of arrays). After an odd step the
 /// array holds the incoming populations of every cell in its own slots (the state measured); the even step
 /// collides them in place into the opposite slots, the odd step reads and writes the neighbours' slots.
 template <class Real>
 class AaLattice {
  public:
-  AaLattice(const PoreLattice& lattice, const Collision<Real>& collision)
-      : lattice_(lattice), collision_(collision), f_(kQ * lattice.cells, Real(0)) {}
+  AaLattice(const PoreLattice& lattice, const Collision<Real>& collision, const WallLinks& walls)
+      : lattice_(lattice), collision_(collision), walls_(walls), f_(kQ * lattice.cells, Real(0)) {}
 
   void two_steps() {
     local_sweep();
+    bounce_back_at_walls(1);
     exchange_sweep();
+    bounce_back_at_walls(0);
   }
   /// The incoming population d of cell c (valid after two_steps), as f, not as its deviation.
   double incoming(int d, std::size_t c) const { return double(f_[std::size_t(d) * lattice_.cells + c]) + weight(d); }
@@ -195,8 +333,31 @@ class AaLattice {
     }
   }
 
+  /// The interpolated bounce-back (WallLinks) after a step of the given parity (0: odd, 1: even).
+  void bounce_back_at_walls(int parity) {
+    const auto cells = std::int64_t(walls_.cell.size());
+    Real* f = f_.data();
+    const WallLinks& w = walls_;
+    const std::uint32_t* behind = w.behind[parity].data();
+    const std::uint32_t* opposite = w.opposite[parity].data();
+#pragma omp parallel for schedule(static)
+    for (std::int64_t i = 0; i < cells; ++i) {
+      Real returning[kQ];
+      double created = 0;
+      const std::uint32_t begin = w.first[std::size_t(i)], end = w.first[std::size_t(i) + 1];
+      for (std::uint32_t l = begin; l < end; ++l) {
+        const std::array<double, 3>& a = w.weight[l];
+        returning[l - begin] = Real(a[0] * double(f[w.target[l]]) + a[1] * double(f[behind[l]]) + a[2] * double(f[opposite[l]]));
+        created += double(returning[l - begin]) - double(f[w.target[l]]);
+      }
+      for (std::uint32_t l = begin; l < end; ++l) f[w.target[l]] = returning[l - begin];
+      f[w.cell[std::size_t(i)]] = Real(double(f[w.cell[std::size_t(i)]]) - created);  // the rest population, both parities
+    }
+  }
+
   const PoreLattice& lattice_;
   Collision<Real> collision_;
+  const WallLinks& walls_;
   std::vector<Real> f_;
 };
 
@@ -292,7 +453,9 @@ PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& optio
   // Per fluid update on average: the populations read and written in place each step, the slots in odd steps.
   result.bytes_per_update = double(2 * kQ * sizeof(Real)) + 0.5 * double((kQ - 1) * sizeof(std::uint32_t));
   const double nu = (result.tau - 0.5) / 3.0;
-  AaLattice<Real> state(lattice, Collision<Real>(result.tau, options.force));
+  const WallLinks walls = wall_links(image, lattice, options);
+  result.interpolated_links = walls.size();
+  AaLattice<Real> state(lattice, Collision<Real>(result.tau, options.force), walls);
   if (from) result.warm_started = double(warm_start(state, lattice, image, *from)) / double(lattice.cells);
   double previous = std::numeric_limits<double>::quiet_NaN();
   const auto start = std::chrono::steady_clock::now();
@@ -338,6 +501,9 @@ void LbmOptions::validate() const {
   require_positive("lbm flux tolerance", flux_tolerance);
   if (check_every < 2 || check_every % 2 != 0 || max_steps < check_every)
     throw InputError("lbm check_every must be even, at least 2 and at most max_steps");
+  for (const Sphere& s : wall_spheres)
+    if (!(std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.z) && std::isfinite(s.r) && s.r > 0))
+      throw InputError("lbm wall spheres need finite centres and positive finite radii");
 }
 
 PermeabilityResult lbm_permeability(const meshing::VoxelImage& image, const LbmOptions& options,

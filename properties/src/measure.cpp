@@ -152,6 +152,12 @@ nlohmann::json measure_properties(const meshing::VoxelImage& image, const Measur
                 {"check_every", lbm.check_every},
                 {"precision", lbm.single_precision ? "single" : "double"},
                 {"side_faces", lbm.periodic_sides ? "periodic" : "bounce-back walls"},
+                {"solid_walls", lbm.wall_spheres.empty()
+                                    ? std::string("halfway bounce-back")
+                                    : fmt::format("interpolated bounce-back (Bouzidi, Firdaouss & Lallemand 2001) at the surfaces of {} "
+                                                  "spheres; halfway where no fluid cell lies behind a link with q < 1/2",
+                                                  lbm.wall_spheres.size())},
+                {"interpolated_links", k.interpolated_links},
                 {"steps", k.steps},
                 {"warm_started_cells", k.warm_started},
                 {"converged", k.converged},

@@ -196,6 +196,34 @@ TEST(Descriptors, ThePropertiesCommandWritesEachDescriptorWithItsDefinition) {
   EXPECT_FALSE(std::filesystem::exists(dir / "bad.json"));
 }
 
+TEST(Descriptors, ThePropertiesCommandBouncesBackAtTheWallSpheresItIsGiven) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "demfem_test_properties_walls";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  // One period of a simple-cubic array: a sphere of radius 4.3 at the centre of 12^3 voxels.
+  meshing::VoxelImage image = image_of(12, 12, 12, 0);
+  for (std::int64_t k = 0; k < 12; ++k)
+    for (std::int64_t j = 0; j < 12; ++j)
+      for (std::int64_t i = 0; i < 12; ++i)
+        image.data[image.index(i, j, k)] = (i - 5.5) * (i - 5.5) + (j - 5.5) * (j - 5.5) + (k - 5.5) * (k - 5.5) < 4.3 * 4.3;
+  std::ofstream((dir / "sc.raw").string(), std::ios::binary)
+      .write(reinterpret_cast<const char*>(image.data.data()), std::streamsize(image.data.size()));
+  std::ofstream((dir / "sc.csv").string()) << "x,y,z,r\n6,6,6,4.3\n";
+  std::ofstream((dir / "small.csv").string()) << "x,y,z,r\n6,6,6,3.3\n";
+  const std::string base = std::string(DEMFEM_BINARY) + " properties " + (dir / "sc.raw").string() +
+                           " --dims 12 12 12 --only permeability --lbm-periodic-sides --lbm-wall-spheres ";
+  const testing::CommandResult ok = testing::run_command(base + (dir / "sc.csv").string() + " --out " + (dir / "k.json").string());
+  ASSERT_EQ(ok.status, 0) << ok.output;
+  const nlohmann::json lbm = nlohmann::json::parse(std::ifstream((dir / "k.json").string()))["properties"]["lbm"];
+  EXPECT_GT(lbm["interpolated_links"].get<std::size_t>(), 0u);
+  EXPECT_NE(lbm["solid_walls"].get<std::string>().find("interpolated"), std::string::npos);
+  // Spheres that are not the image's solid: exit 2, the reason, no file.
+  const testing::CommandResult bad = testing::run_command(base + (dir / "small.csv").string() + " --out " + (dir / "bad.json").string());
+  EXPECT_EQ(bad.status, 2) << bad.output;
+  EXPECT_NE(bad.output.find("lies in no sphere"), std::string::npos) << bad.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad.json"));
+}
+
 TEST(Descriptors, ThePropertiesCommandSaysWhatItCannotMeasure) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / "demfem_test_properties_bad";
   std::filesystem::remove_all(dir);

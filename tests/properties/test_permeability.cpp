@@ -8,6 +8,7 @@
 #include <cmath>
 #include <random>
 
+#include "demfem/common/error.hpp"
 #include "demfem/properties/permeability.hpp"
 
 namespace demfem::properties {
@@ -40,13 +41,16 @@ TEST(LbmPermeability, SquareDuctMatchesTheSeriesSolution) {
   EXPECT_DOUBLE_EQ(r.percolating_porosity, 1.0);
 }
 
-/// A random pore space: solid balls of radius r_min to r_max voxels at random centres, `balls` of them.
-meshing::VoxelImage random_pack(std::int64_t n, unsigned seed, double r_min = 1.5, double r_max = 3.5, int balls = 0) {
+/// A random pore space: solid balls of radius r_min to r_max voxels at random centres, `balls` of them (into
+/// `spheres` when given).
+meshing::VoxelImage random_pack(std::int64_t n, unsigned seed, double r_min = 1.5, double r_max = 3.5, int balls = 0,
+                                std::vector<Sphere>* spheres = nullptr) {
   meshing::VoxelImage image = open_box(n, n, n);
   std::mt19937 random(seed);
   std::uniform_real_distribution<double> at(0.0, double(n)), radius(r_min, r_max);
   for (int b = 0; b < (balls > 0 ? balls : int(n * n * n / 60)); ++b) {
     const double cx = at(random), cy = at(random), cz = at(random), r = radius(random);
+    if (spheres) spheres->push_back({cx, cy, cz, r});
     for (std::int64_t k = 0; k < n; ++k)
       for (std::int64_t j = 0; j < n; ++j)
         for (std::int64_t i = 0; i < n; ++i)
@@ -62,6 +66,20 @@ struct ZickHomsy {
   double solid_fraction, drag;
 };
 
+/// One period of a simple-cubic array: n^3 voxels, a sphere of solid fraction c at the centre (voxels whose centre
+/// lies inside it); its radius is written to `radius`.
+meshing::VoxelImage simple_cubic_period(std::int64_t n, double solid_fraction, double& radius) {
+  radius = std::cbrt(solid_fraction * 3.0 / (4.0 * kPi)) * double(n);
+  meshing::VoxelImage image = open_box(n, n, n);
+  for (std::int64_t k = 0; k < n; ++k)
+    for (std::int64_t j = 0; j < n; ++j)
+      for (std::int64_t i = 0; i < n; ++i) {
+        const double x = i + 0.5 - n / 2.0, y = j + 0.5 - n / 2.0, z = k + 0.5 - n / 2.0;
+        image.data[image.index(i, j, k)] = x * x + y * y + z * z < radius * radius ? 1 : 0;
+      }
+  return image;
+}
+
 TEST(LbmPermeability, SimpleCubicSphereArraysMatchZickAndHomsy) {
   LbmOptions options;
   options.periodic_sides = true;
@@ -69,21 +87,99 @@ TEST(LbmPermeability, SimpleCubicSphereArraysMatchZickAndHomsy) {
   // narrow gaps between neighbours are 4 voxels and K is 4 % high (properties.md §2.3 measured the same, +4.2 %;
   // +1.4 % at radius 20.8): bench/properties.sh prints the convergence in resolution.
   for (const auto& [reference, tolerance] : {std::pair{ZickHomsy{0.125, 4.292}, 0.01}, std::pair{ZickHomsy{0.343, 15.4}, 0.05}}) {
-    const std::int64_t n = 32;  // the sphere radius is 9.9 and 13.9 voxels
-    const double a = std::cbrt(reference.solid_fraction * 3.0 / (4.0 * kPi)) * double(n);
-    meshing::VoxelImage image = open_box(n, n, n);
-    for (std::int64_t k = 0; k < n; ++k)
-      for (std::int64_t j = 0; j < n; ++j)
-        for (std::int64_t i = 0; i < n; ++i) {
-          const double x = i + 0.5 - n / 2.0, y = j + 0.5 - n / 2.0, z = k + 0.5 - n / 2.0;
-          image.data[image.index(i, j, k)] = x * x + y * y + z * z < a * a ? 1 : 0;
-        }
+    double a = 0;
+    const meshing::VoxelImage image = simple_cubic_period(32, reference.solid_fraction, a);  // radius 9.9 and 13.9
     const PermeabilityResult r = lbm_permeability(image, options);
     ASSERT_TRUE(r.converged);
     const double expected = 2.0 * a * a / (9.0 * reference.solid_fraction * reference.drag);
     EXPECT_NEAR(r.permeability, expected, tolerance * expected) << "c = " << reference.solid_fraction;
     EXPECT_LT(r.flux_nonuniformity, 1e-3);
+    EXPECT_EQ(r.interpolated_links, 0u);
   }
+}
+
+TEST(LbmPermeability, SphereWallsBringEverySimpleCubicArrayWithinOnePercentOfZickAndHomsy) {
+  // With the sphere known, the links bounce back at its surface (CLI): within 1 % of Zick & Homsy at a radius of
+  // 10 voxels over the solid fractions, where the staircase sphere is off by up to 4 % (the test above; the bench
+  // prints both at radius 10-20). Mass is kept, so the plane fluxes still converge to uniform.
+  LbmOptions options;
+  options.periodic_sides = true;
+  for (const ZickHomsy& reference : {ZickHomsy{0.125, 4.292}, ZickHomsy{0.343, 15.4}, ZickHomsy{0.45, 28.1}}) {
+    const auto n = std::int64_t(std::ceil(10.0 / std::cbrt(reference.solid_fraction * 3.0 / (4.0 * kPi))));
+    double a = 0;
+    const meshing::VoxelImage image = simple_cubic_period(n, reference.solid_fraction, a);
+    ASSERT_GE(a, 10.0);
+    options.wall_spheres = {Sphere{n / 2.0, n / 2.0, n / 2.0, a}};
+    const PermeabilityResult r = lbm_permeability(image, options);
+    ASSERT_TRUE(r.converged) << "c = " << reference.solid_fraction;
+    EXPECT_GT(r.interpolated_links, 0u);
+    const double expected = 2.0 * a * a / (9.0 * reference.solid_fraction * reference.drag);
+    EXPECT_NEAR(r.permeability, expected, 0.01 * expected) << "c = " << reference.solid_fraction << ", " << n << " voxels";
+  }
+}
+
+/// A square duct of side `side` (voxels 0..n-1 in y and z; the wall at `wall` from each face) whose walls are four
+/// spheres so large that they are planes to 1e-6 voxel over the duct, and the spheres.
+meshing::VoxelImage sphere_walled_duct(std::int64_t n, double wall, std::vector<Sphere>& walls) {
+  const double big = 1e5, low = wall, high = double(n) - wall, mid = n / 2.0;
+  meshing::VoxelImage image = open_box(2, n, n);
+  for (std::int64_t k = 0; k < n; ++k)
+    for (std::int64_t j = 0; j < n; ++j)
+      for (std::int64_t i = 0; i < 2; ++i) {
+        const bool pore = j + 0.5 > low && j + 0.5 < high && k + 0.5 > low && k + 0.5 < high;
+        image.data[image.index(i, j, k)] = pore ? 0 : 1;
+      }
+  walls = {{1, low - big, mid, big}, {1, high + big, mid, big}, {1, mid, low - big, big}, {1, mid, high + big, big}};
+  return image;
+}
+
+TEST(LbmPermeability, SphereWallsKeepKIndependentOfTauAndConvergeInResolution) {
+  // The walls of a duct a fraction q = 0.3 of a link beyond the last fluid cells: halfway bounce-back puts them at
+  // 0.5 (k 9 % off at 20 voxels across), the interpolated rule where they are. The central linear interpolation
+  // keeps the TRT's k independent of tau, and the error falls as the square of the resolution.
+  std::vector<double> errors;
+  for (const std::int64_t n : {12, 22, 42}) {
+    std::vector<Sphere> walls;
+    const meshing::VoxelImage image = sphere_walled_duct(n, 2.2, walls);
+    const double side = double(n) - 4.4;
+    const double expected = duct_permeability(side) * side * side / double(n * n);
+    LbmOptions at_06, at_1;
+    at_06.tau = 0.6, at_1.tau = 1.0;
+    at_06.wall_spheres = at_1.wall_spheres = walls;
+    const PermeabilityResult a = lbm_permeability(image, at_06), b = lbm_permeability(image, at_1);
+    ASSERT_TRUE(a.converged && b.converged);
+    EXPECT_NEAR(a.permeability, b.permeability, 1e-4 * b.permeability) << n;
+    errors.push_back(std::abs(b.permeability / expected - 1));
+    if (n == 22) {
+      const PermeabilityResult halfway = lbm_permeability(image);
+      EXPECT_GT(std::abs(halfway.permeability / expected - 1), 5 * errors.back());
+    }
+  }
+  EXPECT_LT(errors[2], 0.005);
+  EXPECT_GT(errors[0] / errors[2], 10.0);  // second order: 3.5 times finer, about 12 times smaller
+}
+
+TEST(LbmPermeability, SphereWallsThatAreNotTheImagesSolidAreRefused) {
+  double a = 0;
+  const meshing::VoxelImage image = simple_cubic_period(16, 0.125, a);
+  LbmOptions options;
+  options.periodic_sides = true;
+  options.wall_spheres = {Sphere{8, 8, 8, a - 1}};  // smaller: solid voxels next to the pore lie in no sphere
+  EXPECT_THROW(
+      try { lbm_permeability(image, options); } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("lies in no sphere"), std::string::npos) << e.what();
+        throw;
+      },
+      InputError);
+  options.wall_spheres = {Sphere{8, 8, 8, a + 1}};  // larger: pore voxels have their centres in it
+  EXPECT_THROW(
+      try { lbm_permeability(image, options); } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("has its centre in the sphere"), std::string::npos) << e.what();
+        throw;
+      },
+      InputError);
+  options.wall_spheres = {Sphere{8, 8, std::nan(""), a}};
+  EXPECT_THROW(lbm_permeability(image, options), InputError);
 }
 
 TEST(LbmPermeability, SinglePrecisionPopulationsAgreeWithDouble) {
@@ -119,16 +215,24 @@ TEST(LbmPermeability, AWarmStartReachesTheSameFlowInFewerSteps) {
 }
 
 TEST(LbmPermeability, DoesNotDependOnTheThreadCount) {
-  const meshing::VoxelImage image = random_pack(20, 11);
-  const int threads = omp_get_max_threads();
-  omp_set_num_threads(1);
-  const PermeabilityResult one = lbm_permeability(image);
-  omp_set_num_threads(3);
-  const PermeabilityResult three = lbm_permeability(image);
-  omp_set_num_threads(threads);
-  EXPECT_EQ(one.steps, three.steps);
-  EXPECT_EQ(one.permeability, three.permeability);
-  EXPECT_EQ(one.tortuosity, three.tortuosity);
+  // Halfway bounce-back, and walls at the balls' surfaces (links across the periodic x faces included).
+  std::vector<Sphere> balls;
+  const meshing::VoxelImage image = random_pack(20, 11, 1.5, 3.5, 0, &balls);
+  LbmOptions curved;
+  curved.wall_spheres = balls;
+  for (const LbmOptions& options : {LbmOptions{}, curved}) {
+    const int threads = omp_get_max_threads();
+    omp_set_num_threads(1);
+    const PermeabilityResult one = lbm_permeability(image, options);
+    omp_set_num_threads(3);
+    const PermeabilityResult three = lbm_permeability(image, options);
+    omp_set_num_threads(threads);
+    ASSERT_TRUE(one.converged);
+    EXPECT_EQ(one.interpolated_links > 0, !options.wall_spheres.empty());
+    EXPECT_EQ(one.steps, three.steps);
+    EXPECT_EQ(one.permeability, three.permeability);
+    EXPECT_EQ(one.tortuosity, three.tortuosity);
+  }
 }
 
 TEST(LbmPermeability, MirrorImagesOfTheSampleHaveTheSamePermeability) {

@@ -7,6 +7,7 @@
 #include <functional>
 #include <vector>
 
+#include "demfem/common/sphere_csv.hpp"
 #include "demfem/meshing/image.hpp"
 
 namespace demfem::properties {
@@ -21,6 +22,12 @@ struct LbmOptions {
   bool keep_velocity = false;       ///< return the steady velocity field (PermeabilityResult::velocity)
   bool single_precision = true;     ///< populations in float (as deviations from rest: digits kept); false: double
   std::size_t max_steps = 200000;
+  /// The solid as a union of spheres (voxel units, the image's box [0, n]: voxel (i, j, k) is the unit cube at
+  /// (i, j, k)), when it is known: links into the solid bounce back at the spheres' surfaces with the linear
+  /// interpolation of Bouzidi, Firdaouss & Lallemand (2001) instead of halfway. Every solid voxel a link reaches
+  /// must lie in a sphere and no pore voxel's centre in one (the image is the spheres' union by the centre rule);
+  /// empty: halfway bounce-back, as the paper.
+  std::vector<Sphere> wall_spheres;
   void validate() const;            ///< InputError naming the option
 };
 
@@ -39,6 +46,7 @@ struct PermeabilityResult {
   double bytes_per_cell = 0;         ///< memory held per fluid cell
   std::vector<double> velocity;      ///< with keep_velocity: u (3 per image voxel, x fastest), 0 where no flow
   double warm_started = 0;           ///< the fraction of the cells that started from a given state's populations
+  std::size_t interpolated_links = 0;  ///< with wall_spheres: links that bounce back at a sphere's surface
 };
 
 /// The populations at the end of a run, to start a run on a nearby pore space from (the DEM state at the next
