@@ -4,7 +4,7 @@
 file(GLOB VALIDATION_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(demfem_validation ${VALIDATION_SOURCES})
 demfem_library(demfem_validation)
-target_link_libraries(demfem_validation PUBLIC demfem_meshing PRIVATE demfem_properties PkgConfig::TOMLPP)
+target_link_libraries(demfem_validation PUBLIC demfem_meshing demfem_properties PRIVATE PkgConfig::TOMLPP)
 demfem_warnings(demfem_validation)
 
 if(DEMFEM_WITH_FEM)

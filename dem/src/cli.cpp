@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -60,6 +61,7 @@ int run_dem(const DemOptions& o) {
   pore_space.measure.only = properties::parse_property_list(o.property_list, "--properties-only");
   pore_space.measure.lbm.validate();
   pore_space.voxelize = o.voxelize;
+  pore_space.voxelize.validate();
   for (const double s : o.property_strains) {
     if (!std::isfinite(s) || s < 0 || s > o.strain_to)
       throw InputError(fmt::format("--properties strain {} is not a strain from 0 to --strain-to {}", s, o.strain_to));
@@ -138,6 +140,11 @@ void add_commands(CLI::App& app, int& exit_code) {
                   "with --properties: a comma-separated subset of porosity, specific_surface_area, characteristic_lengths, "
                   "lacunarity, fractal_dimension, succolarity, permeability");
   properties::add_voxelize_options(dem, options->voxelize);
+  dem->add_option("--lbm-walls", options->voxelize.walls_at_spheres,
+                  "with --properties: halfway (the LBM's walls between voxels, the paper's) or spheres (at the states' sphere "
+                  "surfaces; needs --voxel-rule centre)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, bool>{{"halfway", false}, {"spheres", true}}))
+      ->default_str("halfway");
   dem->add_option("--points", options->points,
                   "control points CSV (x,y,z; voxel coordinates); default: the case's [points]");
   dem->add_option("--out", options->out, "output directory")->required();

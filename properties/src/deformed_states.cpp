@@ -63,6 +63,7 @@ DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
     // Every state is box-counted with the rest state's sides: sides from a compressed state's own height (99 of
     // 100) tile its 100-voxel faces with one-voxel slivers at the largest sides, which moved D by -10 %.
     if (measure.fractal_sides.empty()) measure.fractal_sides = box_counting_sides(std::min({grid.dims[0], grid.dims[1], grid.dims[2]}));
+    if (request.voxelize.walls_at_spheres) measure.lbm.wall_spheres = grid_spheres(dem_state.frame, grid, request.voxelize.growth);
     measure.lbm_start = previous_flow.voxel.empty() ? nullptr : &previous_flow;
     measure.lbm_end = &flow;
     nlohmann::json props = measure_properties(image, measure);
@@ -94,6 +95,8 @@ DeformedStates measure_deformed_states(const DeformedStatesRequest& request) {
   json["voxel_rule"] = to_string(request.voxelize.rule);
   json["sphere_growth"] = request.voxelize.growth;
   json["voxelisation"] = voxel_rule_text(request.voxelize.rule);
+  json["lbm_walls"] = request.voxelize.walls_at_spheres ? "spheres: each state's LBM bounces back at its spheres' surfaces"
+                                                        : "halfway: between the states' voxels";
   json["compressed_height"] = kCompressedHeightText;
   json["fractal_box_sides"] = "every state's fractal dimension counts boxes of the sides of the rest state's grid";
   json["porosity_of_sphere_union"] = kUnionPorosityText;

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "demfem/common/case_table.hpp"
 #include "demfem/common/error.hpp"
 #include "demfem/common/vtk_reader.hpp"
 #include "demfem/meshing/fidelity.hpp"
@@ -118,12 +119,37 @@ SubVoxelCover cover_sub_samples(const std::vector<Sphere>& spheres, const meshin
 
 }  // namespace
 
-VoxelizedState voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, const VoxelizeOptions& options) {
-  // The frame in the grid's coordinates (voxel (0,0,0) at the grid's lower corner), radii grown.
+void VoxelizeOptions::validate() const {
+  if (!(growth >= 0 && growth <= 0.49)) throw InputError("properties.sphere_growth must lie in [0, 0.49] (voxels)");
+  if (walls_at_spheres && rule != VoxelRule::centre)
+    throw InputError("LBM walls at the spheres need the centre voxel rule, so that the image is the spheres' union "
+                     "(properties.lbm_walls = \"spheres\" with voxel_rule = \"centre\"; demfem dem --lbm-walls spheres --voxel-rule centre)");
+}
+
+VoxelizeOptions read_voxelize_options(TableReader& table) {
+  VoxelizeOptions options;
+  options.rule = parse_voxel_rule(table.string("voxel_rule", to_string(options.rule)), table.name("voxel_rule"));
+  options.growth = table.number("sphere_growth", options.growth);
+  const std::string walls = table.string("lbm_walls", "halfway");
+  if (walls != "halfway" && walls != "spheres")
+    throw InputError(fmt::format("{} = \"{}\": the LBM's walls are halfway (between voxels, the paper's) or spheres (at the "
+                                 "states' sphere surfaces)",
+                                 table.name("lbm_walls"), walls));
+  options.walls_at_spheres = walls == "spheres";
+  options.validate();
+  return options;
+}
+
+std::vector<Sphere> grid_spheres(const SphereFrame& frame, const SampleGrid& grid, double growth) {
   std::vector<Sphere> spheres(frame.radii.size());
   for (std::size_t s = 0; s < spheres.size(); ++s)
     spheres[s] = {frame.centres[3 * s] - double(grid.lower[0]), frame.centres[3 * s + 1] - double(grid.lower[1]),
-                  frame.centres[3 * s + 2] - double(grid.lower[2]), frame.radii[s] + options.growth};
+                  frame.centres[3 * s + 2] - double(grid.lower[2]), frame.radii[s] + growth};
+  return spheres;
+}
+
+VoxelizedState voxelize(const SphereFrame& frame, const SampleGrid& grid, double strain, const VoxelizeOptions& options) {
+  const std::vector<Sphere> spheres = grid_spheres(frame, grid, options.growth);
   const std::int64_t kept = compressed_layers(grid, strain);
   const double plate = (1.0 - strain) * double(grid.dims[2]);
   // Every layer with sub-samples below the plate counts for the union; the image keeps those whose centres are.

@@ -143,10 +143,7 @@ StudySpec read_study(const std::string& path) {
     // "none": the DEM alone, no state voxelised (a modulus grid, the paper's §3.2).
     spec.measure_states = spec.measure != "none";
     if (!spec.measure_states) spec.measure.clear();
-    spec.voxelize.rule = properties::parse_voxel_rule(r.string("voxel_rule", to_string(spec.voxelize.rule)), r.name("voxel_rule"));
-    spec.voxelize.growth = r.number("sphere_growth", 0);
-    if (!(spec.voxelize.growth >= 0 && spec.voxelize.growth <= 0.49))
-      throw InputError("properties.sphere_growth must lie in [0, 0.49] (voxels)");
+    spec.voxelize = properties::read_voxelize_options(r);
     r.reject_unknown();
   }
   properties::parse_property_list(spec.measure, "properties.measure");

@@ -24,11 +24,11 @@ namespace demfem::properties {
 namespace {
 
 /// Solid blobs in a 16^3 box, every face touched.
-meshing::VoxelImage blobs(unsigned seed) {
+meshing::VoxelImage blobs(unsigned seed, int count = 40) {
   meshing::VoxelImage image = meshing::make_image({16, 16, 16});
   std::mt19937 random(seed);
   std::uniform_real_distribution<double> at(0.0, 16.0), radius(2.0, 4.0);
-  for (int b = 0; b < 40; ++b) {
+  for (int b = 0; b < count; ++b) {
     const double cx = at(random), cy = at(random), cz = at(random), r = radius(random);
     for (std::int64_t k = 0; k < 16; ++k)
       for (std::int64_t j = 0; j < 16; ++j)
@@ -150,6 +150,47 @@ TEST(Voxelize, DemPropertiesMeasureTheStatesTheRunRecords) {
   EXPECT_EQ(unknown.status, 2) << unknown.output;
   EXPECT_NE(unknown.output.find("poro"), std::string::npos) << unknown.output;
   EXPECT_FALSE(std::filesystem::exists(dir / "unknown"));
+}
+
+TEST(Voxelize, DemPropertiesCanBounceBackAtTheStatesSpheres) {
+  // `--lbm-walls spheres`: every state's LBM bounces back at the surfaces of that state's spheres, so k differs
+  // from the halfway run's on the same images; the half-volume rule (whose image is not the spheres' union) is
+  // refused before the DEM runs.
+  meshing::VoxelImage image = blobs(3, 12);
+  for (std::int64_t k = 0; k < 16; ++k)  // the x = 0 face opened (the y = 0 one still spans the box): a flow along x
+    for (std::int64_t j = 1; j < 16; ++j) image.data[image.index(0, j, k)] = image.data[image.index(1, j, k)];
+  const std::filesystem::path dir = demfem::testing::scratch_dir();
+  std::ofstream((dir / "rock.raw").string(), std::ios::binary)
+      .write(reinterpret_cast<const char*>(image.data.data()), std::streamsize(image.data.size()));
+  const std::string demfem = std::string(DEMFEM_BINARY);
+  ASSERT_EQ(testing::run_command(demfem + " spheres " + (dir / "rock.raw").string() + " --dims 16 16 16 --eps 0 --out " +
+                                 (dir / "s.csv").string() + " --network " + (dir / "n.csv").string())
+                .status,
+            0);
+  const std::string dem = demfem + " dem " + (dir / "s.csv").string() + " --network " + (dir / "n.csv").string() +
+                          " --strain-to 0.01 --quiet --properties 0.01 --properties-only permeability --out ";
+  const auto states = [&](const std::string& name, const std::string& walls) {
+    const testing::CommandResult run = testing::run_command(dem + (dir / name).string() + " --lbm-walls " + walls);
+    EXPECT_EQ(run.status, 0) << run.output;
+    return nlohmann::json::parse(std::ifstream((dir / name / "properties/properties.json").string()))["states"];
+  };
+  const nlohmann::json halfway = states("halfway", "halfway"), spheres = states("spheres", "spheres");
+  ASSERT_EQ(spheres.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const nlohmann::json& at_spheres = spheres[i]["properties"];
+    const nlohmann::json& between_voxels = halfway[i]["properties"];
+    EXPECT_GT(at_spheres["lbm"]["interpolated_links"].get<std::size_t>(), 0u) << i;
+    EXPECT_EQ(between_voxels["lbm"]["interpolated_links"].get<std::size_t>(), 0u) << i;
+    const double k = at_spheres["permeability_voxel2"]["value"].get<double>(),
+                 k_halfway = between_voxels["permeability_voxel2"]["value"].get<double>();
+    EXPECT_GT(k_halfway, 0.0);
+    EXPECT_GT(std::abs(k / k_halfway - 1), 1e-3) << i;
+  }
+  const testing::CommandResult refused =
+      testing::run_command(dem + (dir / "refused").string() + " --lbm-walls spheres --voxel-rule half_volume");
+  EXPECT_EQ(refused.status, 2) << refused.output;
+  EXPECT_NE(refused.output.find("centre voxel rule"), std::string::npos) << refused.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "refused"));
 }
 
 TEST(Voxelize, TheUnionPorosityIsTheBoxOutsideTheSpheresUpToThePlate) {

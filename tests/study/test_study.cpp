@@ -201,6 +201,7 @@ TEST(Study, BadStudiesAreRefusedBeforeAnythingIsWrittenAndAFailedSampleSaysWhy) 
       {"[rocks.gone]\npath = \"gone.raw\"\ndims = [24, 24, 24]\n", "gone.raw"},
       {rock + "[loading]\nstrains = [0.02, 0.01]\n", "increase"},
       {rock + "[properties]\nmeasure = \"poro\"\n", "poro"},
+      {rock + "[properties]\nlbm_walls = \"spheres\"\nvoxel_rule = \"half_volume\"\n", "centre voxel rule"},
       {rock + "[dem]\ndensity = nan\n", "density"},
       {rock + "[rockz]\n", "bad.toml: unknown table or key [rockz]"},
       {rock + "[spheres]\neps = [0.6, 0.6]\n", "spheres.eps lists 0.6 twice"},

@@ -193,7 +193,7 @@ TEST(Validate, PropertiesMeasureTheDeformedStatesBesideTheImage) {
   EXPECT_EQ(summary["properties"]["strains"], nlohmann::json::array({0.0, 0.02}));
   // A strain the DEM does not record, or a name it does not know: exit 2 before any model runs.
   for (const char* bad : {"properties.strains=[0.015]", "'properties.measure=\"porosity,permeance\"'",
-                          "'properties.voxel_rule=\"corner\"'"}) {
+                          "'properties.voxel_rule=\"corner\"'", "'properties.lbm_walls=\"curved\"'"}) {
     const Result refused = run(file + " --out " + (dir / "bad").string() + " --set " + std::string(bad));
     EXPECT_EQ(refused.status, 2) << bad << ": " << refused.output;
     EXPECT_FALSE(fs::exists(dir / "bad" / "dem")) << bad;

@@ -17,7 +17,7 @@ nlohmann::json measure_deformed_states(const RunCase& c, const Sample& sample, c
   request.image = &sample.solid;
   request.voxel_size_m = sample.solid.voxel_size_m;
   request.measure.only = properties::parse_property_list(c.properties.measure, "properties.measure");
-  request.voxelize = {properties::parse_voxel_rule(c.properties.voxel_rule, "properties.voxel_rule"), c.properties.sphere_growth};
+  request.voxelize = c.properties.voxelize;
   request.out_dir = out + "/properties";
   const properties::DeformedStates states = properties::measure_deformed_states(request);
   if (!states.lbm_not_converged.empty())

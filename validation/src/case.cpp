@@ -207,11 +207,7 @@ PropertiesSpec read_properties(const toml::table* table, const LoadingSpec& load
       throw InputError(fmt::format("properties.strains: {} is not one of the [loading] strains (the DEM records its states there)", s));
   spec.measure = r.string("measure", "");
   properties::parse_property_list(spec.measure, r.name("measure"));  // checked before any model runs
-  spec.sphere_growth = r.number("sphere_growth", 0);
-  if (!(spec.sphere_growth >= 0 && spec.sphere_growth <= 0.49))
-    throw InputError("properties.sphere_growth must lie in [0, 0.49] (voxels)");
-  spec.voxel_rule = r.string("voxel_rule", spec.voxel_rule);
-  properties::parse_voxel_rule(spec.voxel_rule, r.name("voxel_rule"));  // checked before any model runs
+  spec.voxelize = properties::read_voxelize_options(r);  // checked before any model runs
   r.reject_unknown();
   return spec;
 }

@@ -6,7 +6,12 @@
 #include <string>
 #include <vector>
 
+#include "demfem/common/sphere_csv.hpp"
 #include "demfem/meshing/image.hpp"
+
+namespace demfem {
+class TableReader;
+}
 
 namespace demfem::properties {
 
@@ -49,7 +54,17 @@ inline constexpr const char* kUnionPorosityText =
 struct VoxelizeOptions {
   VoxelRule rule = VoxelRule::centre;
   double growth = 0;  ///< voxels added to every radius (0 to 0.49)
+  /// The LBM of each state bounces back at the surfaces of its spheres (LbmOptions::wall_spheres) instead of
+  /// halfway between voxels: the walls then move with the spheres, where the voxels only flip. Needs the centre
+  /// rule (the image is then the spheres' union).
+  bool walls_at_spheres = false;
+  void validate() const;  ///< InputError naming the option
 };
+/// [properties] voxel_rule, sphere_growth and lbm_walls ("halfway" or "spheres") of a case or study file.
+VoxelizeOptions read_voxelize_options(TableReader& table);
+
+/// The spheres of `frame` in the grid's coordinates (voxel (0, 0, 0) at the grid's lower corner), radii grown.
+std::vector<Sphere> grid_spheres(const SphereFrame& frame, const SampleGrid& grid, double growth);
 
 struct VoxelizedState {
   meshing::VoxelImage image;  ///< the grid's voxels, height cut to the compressed sample (compressed_layers)

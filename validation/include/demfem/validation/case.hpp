@@ -12,6 +12,7 @@
 #include "demfem/meshing/generators.hpp"
 #include "demfem/meshing/image.hpp"
 #include "demfem/meshing/sphere_model.hpp"
+#include "demfem/properties/voxelize.hpp"
 
 namespace demfem {
 class CaseDocument;
@@ -101,8 +102,7 @@ struct PropertiesSpec {
   bool enabled = false;
   std::vector<double> strains;   // each one of [loading] strains; 0 is always measured
   std::string measure;           // comma-separated property names; empty: all
-  double sphere_growth = 0;      // voxels added to each radius when voxelising (0 to 0.49)
-  std::string voxel_rule = "centre";       // when a voxel of a DEM state is solid (properties/voxelize.hpp)
+  properties::VoxelizeOptions voxelize;  // voxel_rule, sphere_growth, lbm_walls (properties/voxelize.hpp)
 };
 
 /// [fracture] (issue 18, paper §4.4): the case is a DEM fracture run, not a DEM-FEM comparison. The DEM
