@@ -134,12 +134,14 @@ PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) 
 /// exact) and momentum untouched. A cell's links are read before any is written: the `opposite` of one can be
 /// the `target` of another of the same cell (a one-voxel gap between two walls), never of another cell.
 struct WallLinks {
-  std::vector<std::uint32_t> target;
-  std::vector<std::uint32_t> behind[2], opposite[2];  ///< [0]: after an odd step (natural layout), [1]: after an even one
-  std::vector<std::array<double, 3>> weight;          ///< of target, behind, opposite (sum 1)
-  std::vector<std::uint32_t> cell;                    ///< cells with links, ascending
-  std::vector<std::uint32_t> first;                   ///< cell i's links are first[i] .. first[i + 1] - 1
-  std::size_t size() const { return target.size(); }
+  struct Slots {
+    std::uint32_t target, behind, opposite;
+  };
+  std::vector<Slots> slots[2];                 ///< [0]: after an odd step (natural layout), [1]: after an even one
+  std::vector<std::array<float, 2>> weight;    ///< of target and behind; opposite's is 1 minus both
+  std::vector<std::uint32_t> cell;             ///< cells with links, ascending
+  std::vector<std::uint32_t> first;            ///< cell i's links are first[i] .. first[i + 1] - 1
+  std::size_t size() const { return weight.size(); }
 };
 
 /// Where the incoming population e of cell c is stored after an odd step (its own slot) and after an even one
@@ -228,12 +230,11 @@ WallLinks wall_links(const meshing::VoxelImage& image, const PoreLattice& lattic
                                      "is not the spheres' union",
                                      at[0], at[1], at[2]));
       const bool behind_is_fluid = lattice.fluid_neighbour(opposite(d), c);
-      std::array<double, 3> w;
+      std::array<float, 2> w;  // of target and behind (opposite: 1 minus both)
       if (behind_is_fluid) {
-        const double kappa = (1 - 2 * q) / (1 + 2 * q);
-        w = {1, kappa, -kappa};
+        w = {1, float((1 - 2 * q) / (1 + 2 * q))};
       } else if (q >= 0.5) {
-        w = {0.5 / q, 0, 1 - 0.5 / q};
+        w = {float(0.5 / q), 0};
       } else {
         continue;  // nothing to interpolate with: halfway
       }
@@ -242,13 +243,12 @@ WallLinks wall_links(const meshing::VoxelImage& image, const PoreLattice& lattic
         links.first.push_back(std::uint32_t(links.size()));
       }
       const std::size_t behind = lattice.exchange(opposite(d), c) % lattice.cells;
-      links.target.push_back(incoming_after_odd(lattice, opposite(d), c));
       links.weight.push_back(w);
-      links.behind[0].push_back(incoming_after_odd(lattice, d, c));
-      links.behind[1].push_back(incoming_after_even(lattice, d, c));
       // f*_opp(d)(c) streams to c - c_d, or comes back to c itself when that is solid too.
-      links.opposite[0].push_back(behind_is_fluid ? incoming_after_odd(lattice, opposite(d), behind) : incoming_after_odd(lattice, d, c));
-      links.opposite[1].push_back(behind_is_fluid ? incoming_after_even(lattice, opposite(d), behind) : incoming_after_even(lattice, d, c));
+      links.slots[0].push_back({incoming_after_odd(lattice, opposite(d), c), incoming_after_odd(lattice, d, c),
+                                behind_is_fluid ? incoming_after_odd(lattice, opposite(d), behind) : incoming_after_odd(lattice, d, c)});
+      links.slots[1].push_back({incoming_after_even(lattice, opposite(d), c), incoming_after_even(lattice, d, c),
+                                behind_is_fluid ? incoming_after_even(lattice, opposite(d), behind) : incoming_after_even(lattice, d, c)});
     }
   }
   links.first.push_back(std::uint32_t(links.size()));
@@ -338,19 +338,19 @@ class AaLattice {
     const auto cells = std::int64_t(walls_.cell.size());
     Real* f = f_.data();
     const WallLinks& w = walls_;
-    const std::uint32_t* behind = w.behind[parity].data();
-    const std::uint32_t* opposite = w.opposite[parity].data();
+    const WallLinks::Slots* slots = w.slots[parity].data();
 #pragma omp parallel for schedule(static)
     for (std::int64_t i = 0; i < cells; ++i) {
       Real returning[kQ];
       double created = 0;
       const std::uint32_t begin = w.first[std::size_t(i)], end = w.first[std::size_t(i) + 1];
       for (std::uint32_t l = begin; l < end; ++l) {
-        const std::array<double, 3>& a = w.weight[l];
-        returning[l - begin] = Real(a[0] * double(f[w.target[l]]) + a[1] * double(f[behind[l]]) + a[2] * double(f[opposite[l]]));
-        created += double(returning[l - begin]) - double(f[w.target[l]]);
+        const WallLinks::Slots& at = slots[l];
+        const double a = w.weight[l][0], b = w.weight[l][1], halfway = double(f[at.target]);
+        returning[l - begin] = Real(a * halfway + b * double(f[at.behind]) + (1 - a - b) * double(f[at.opposite]));
+        created += double(returning[l - begin]) - halfway;
       }
-      for (std::uint32_t l = begin; l < end; ++l) f[w.target[l]] = returning[l - begin];
+      for (std::uint32_t l = begin; l < end; ++l) f[slots[l].target] = returning[l - begin];
       f[w.cell[std::size_t(i)]] = Real(double(f[w.cell[std::size_t(i)]]) - created);  // the rest population, both parities
     }
   }
