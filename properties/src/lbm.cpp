@@ -455,6 +455,13 @@ PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& optio
   const double nu = (result.tau - 0.5) / 3.0;
   const WallLinks walls = wall_links(image, lattice, options);
   result.interpolated_links = walls.size();
+  // The sphere walls add their links (both parities' slots and the weights, the cells' ranges) to what is held,
+  // and per step one parity's slots, the weights, three populations read and one written per link, and each
+  // linked cell's range and rest population.
+  const double links = double(walls.size()), linked_cells = double(walls.cell.size()), cells = double(lattice.cells);
+  const double slots = sizeof(WallLinks::Slots), weights = sizeof(std::array<float, 2>), index = sizeof(std::uint32_t);
+  result.bytes_per_cell += (links * (2 * slots + weights) + linked_cells * 2 * index) / cells;
+  result.bytes_per_update += (links * (slots + weights + 4 * sizeof(Real)) + linked_cells * (2 * index + 2 * sizeof(Real))) / cells;
   AaLattice<Real> state(lattice, Collision<Real>(result.tau, options.force), walls);
   if (from) result.warm_started = double(warm_start(state, lattice, image, *from)) / double(lattice.cells);
   double previous = std::numeric_limits<double>::quiet_NaN();
