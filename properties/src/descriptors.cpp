@@ -180,7 +180,7 @@ FractalDimension fractal_dimension(const meshing::VoxelImage& image, std::vector
   return out;
 }
 
-std::vector<std::uint8_t> wet_from_face(const meshing::VoxelImage& image, std::int64_t face) {
+std::vector<std::uint8_t> wet_from_face(const meshing::VoxelImage& image, std::int64_t face, bool periodic_sides) {
   std::vector<std::uint8_t> wet(image.size(), 0);
   std::vector<std::size_t> front;
   for (std::int64_t k = 0; k < image.nz(); ++k)
@@ -193,7 +193,8 @@ std::vector<std::uint8_t> wet_from_face(const meshing::VoxelImage& image, std::i
                        k = std::int64_t(v) / (image.nx() * image.ny());
     const std::array<std::array<std::int64_t, 3>, 6> neighbours{
         {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k}, {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}}};
-    for (const auto& [a, b, c] : neighbours) {
+    for (auto [a, b, c] : neighbours) {
+      if (periodic_sides) b = (b + image.ny()) % image.ny(), c = (c + image.nz()) % image.nz();
       if (a < 0 || b < 0 || c < 0 || a >= image.nx() || b >= image.ny() || c >= image.nz()) continue;
       const std::size_t n = image.index(a, b, c);
       if (wet[n] || !pore(image, a, b, c)) continue;

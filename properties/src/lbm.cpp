@@ -6,7 +6,12 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <vector>
+
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
 
 #include <fmt/format.h>
 
@@ -73,26 +78,74 @@ struct Collision {
   }
 };
 
+/// The odd step reads and writes each direction's populations in groups of this many consecutive cells (one
+/// 512-bit vector of floats), a mask bit per cell (LaneGroup), where the CPU has AVX-512's masked loads and
+/// stores; elsewhere cell by cell through a list of slots (slower with lane groups: 1.7x, measured here).
+#ifdef __AVX512F__
+constexpr bool kLaneGroups = true;
+#else
+constexpr bool kLaneGroups = false;
+#endif
+constexpr std::size_t kLanes = 16;
+constexpr std::size_t kRuns = 3;
+using LaneMask = std::uint16_t;
+
+/// How a group of kLanes consecutive cells exchanges its populations along each direction d in the odd step.
+/// Lane by lane the slot is the neighbour's (a fluid neighbour) or the cell's own opposite slot (bounce-back,
+/// the lanes of `own`; none past the lattice's last cell). The fluid neighbours of consecutive cells are mostly
+/// consecutive cells, so the neighbours' slots form a few runs, slot = base + lane over the lanes of a mask:
+/// each run is one masked vector load and one masked store, the own slots one more, in place of an indexed
+/// access per lane (and of the 72 bytes of slots per cell that access reads): the odd step 1.6x faster on the
+/// 100^3 Berea. Every direction has room for kRuns runs (an unused one has no lanes) so the loop has no branch
+/// to mispredict: a branch per run made the whole run 1.3x slower, two runs instead of three 1.04x, four 1.16x.
+/// There 97 % of the pairs of group and direction have at most three runs; a direction's further ones are the
+/// group's `extra_runs` (PoreLattice::extra from `first_extra`).
+struct LaneGroup {
+  std::uint32_t base[kQ - 1][kRuns] = {};
+  LaneMask lanes[kQ - 1][kRuns] = {};
+  LaneMask own[kQ - 1] = {};
+  std::uint16_t extra_runs = 0;
+  std::uint32_t first_extra = 0;
+};
+struct ExtraRun {
+  std::uint32_t base;
+  std::uint16_t direction;
+  LaneMask lanes;
+};
+
 /// The percolating pore space as a list of cells (image order, x fastest) and, for the in-place AA pattern
 /// (Bailey et al. 2009; the sparse list-aa kernel of Wittmann et al.), where each cell exchanges its population
 /// along d in the odd step: slot d of the neighbour x + c_d when that is fluid, else its own slot opposite(d)
 /// (halfway bounce-back on the solid and the four side faces; x is periodic). Populations are stored by
-/// direction (slot d of cell c at d x cells + c).
+/// direction (slot d of cell c at d x cells + c, after kLanes leading values: a run's base, slot - lane +
+/// kLanes, is never negative); the slots by groups of cells (LaneGroup) or, without kLaneGroups, per cell.
 struct PoreLattice {
   std::size_t cells = 0;
   std::vector<std::int32_t> slice;  ///< x of each cell
   std::vector<std::int64_t> voxel;  ///< image index of each cell
-  std::vector<std::uint32_t> slot;  ///< cells x (kQ - 1): the population exchanged along d = 1..18, per cell
+  std::vector<LaneGroup> groups;    ///< cells kLanes g .. kLanes g + kLanes - 1
+  std::vector<ExtraRun> extra;
+  std::vector<std::uint32_t> slot;   ///< without kLaneGroups: cells x (kQ - 1), the slot along d = 1..18, per cell
+  std::vector<std::uint32_t> fluid;  ///< per cell: bit d - 1 where its neighbour along d is fluid
 
-  std::uint32_t exchange(int d, std::size_t c) const { return slot[c * (kQ - 1) + std::size_t(d - 1)]; }
-  bool fluid_neighbour(int d, std::size_t c) const { return exchange(d, c) / cells == std::uint32_t(d); }
+  std::uint32_t exchange(int d, std::size_t c) const {
+    if (!kLaneGroups) return slot[c * (kQ - 1) + std::size_t(d - 1)];
+    const LaneGroup& group = groups[c / kLanes];
+    const std::uint32_t lane = std::uint32_t(c % kLanes), bit = 1u << lane;
+    for (std::size_t r = 0; r < kRuns; ++r)
+      if (group.lanes[d - 1][r] & bit) return group.base[d - 1][r] + lane - std::uint32_t(kLanes);
+    for (std::size_t r = group.first_extra; r < group.first_extra + group.extra_runs; ++r)
+      if (extra[r].direction == d && (extra[r].lanes & bit)) return extra[r].base + lane - std::uint32_t(kLanes);
+    return std::uint32_t(std::size_t(opposite(d)) * cells + c);
+  }
+  bool fluid_neighbour(int d, std::size_t c) const { return fluid[c] >> (d - 1) & 1; }
 };
 
 PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) {
   const std::int64_t nx = image.nx(), ny = image.ny(), nz = image.nz();
   // Only the pore space that joins both x faces carries flow; pockets and dead clusters are left out (they add no
   // flux and slow the convergence).
-  const std::vector<std::uint8_t> inlet = wet_from_face(image, 0), outlet = wet_from_face(image, nx - 1);
+  const std::vector<std::uint8_t> inlet = wet_from_face(image, 0, periodic_sides), outlet = wet_from_face(image, nx - 1, periodic_sides);
   std::vector<std::int32_t> cell_of(image.size(), -1);
   PoreLattice lattice;
   for (std::size_t v = 0; v < image.size(); ++v)
@@ -102,18 +155,48 @@ PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) 
       lattice.voxel.push_back(std::int64_t(v));
     }
   const std::size_t n = lattice.cells;
-  if (double(n) * kQ >= 4294967296.0)
-    throw InputError(fmt::format("lbm: the pore space has {} cells, more than the solver addresses ({})", n, 4294967296ull / kQ));
-  lattice.slot.resize((kQ - 1) * n);
-  for (std::size_t c = 0; c < n; ++c) {
-    const std::int64_t v = lattice.voxel[c], i = v % nx, j = v / nx % ny, k = v / (nx * ny);
+  constexpr std::size_t most = (4294967296ull - kLanes) / kQ;  // a run's base, up to kQ n + kLanes, is 32 bits
+  if (n > most) throw InputError(fmt::format("lbm: the pore space has {} cells, more than the solver addresses ({})", n, most));
+  lattice.groups.resize(kLaneGroups ? (n + kLanes - 1) / kLanes : 0);
+  lattice.slot.resize(kLaneGroups ? 0 : (kQ - 1) * n);
+  lattice.fluid.assign(n, 0);
+  for (std::size_t g = 0; g < (n + kLanes - 1) / kLanes; ++g) {
+    LaneGroup scratch, &group = kLaneGroups ? lattice.groups[g] : scratch;
+    group.first_extra = std::uint32_t(lattice.extra.size());
+    const std::size_t lanes = std::min(kLanes, n - g * kLanes);
     for (int d = 1; d < kQ; ++d) {
-      const auto wrap = [](std::int64_t a, std::int64_t size) { return (a % size + size) % size; };
-      std::int64_t a = wrap(i + kVx[d], nx), b = j + kVy[d], e = k + kVz[d];
-      if (periodic_sides) b = wrap(b, ny), e = wrap(e, nz);
-      const std::int32_t neighbour = (b < 0 || e < 0 || b >= ny || e >= nz) ? -1 : cell_of[image.index(a, b, e)];
-      lattice.slot[c * (kQ - 1) + std::size_t(d - 1)] =
-          std::uint32_t(neighbour >= 0 ? std::size_t(d) * n + std::size_t(neighbour) : std::size_t(opposite(d)) * n + c);
+      std::array<std::pair<std::uint32_t, LaneMask>, kLanes> runs;
+      std::size_t count = 0;
+      for (std::size_t lane = 0; lane < lanes; ++lane) {
+        const std::size_t c = g * kLanes + lane;
+        const std::int64_t v = lattice.voxel[c], i = v % nx, j = v / nx % ny, k = v / (nx * ny);
+        const auto wrap = [](std::int64_t a, std::int64_t size) { return (a % size + size) % size; };
+        std::int64_t a = wrap(i + kVx[d], nx), b = j + kVy[d], e = k + kVz[d];
+        if (periodic_sides) b = wrap(b, ny), e = wrap(e, nz);
+        const std::int32_t neighbour = (b < 0 || e < 0 || b >= ny || e >= nz) ? -1 : cell_of[image.index(a, b, e)];
+        const auto bit = LaneMask(1u << lane);
+        if (!kLaneGroups)
+          lattice.slot[c * (kQ - 1) + std::size_t(d - 1)] =
+              std::uint32_t(neighbour >= 0 ? std::size_t(d) * n + std::size_t(neighbour) : std::size_t(opposite(d)) * n + c);
+        if (neighbour < 0) {  // bounce-back: the own slot
+          group.own[d - 1] = LaneMask(group.own[d - 1] | bit);
+          continue;
+        }
+        lattice.fluid[c] |= 1u << (d - 1);
+        const auto base = std::uint32_t(std::size_t(d) * n + std::size_t(neighbour) + kLanes - lane);
+        std::size_t run = 0;
+        while (run < count && runs[run].first != base) ++run;
+        if (run == count) runs[count++] = {base, LaneMask(0)};
+        runs[run].second = LaneMask(runs[run].second | bit);
+      }
+      for (std::size_t r = 0; r < count; ++r) {
+        if (r < kRuns) {
+          group.base[d - 1][r] = runs[r].first, group.lanes[d - 1][r] = runs[r].second;
+        } else if (kLaneGroups) {
+          lattice.extra.push_back({runs[r].first, std::uint16_t(d), runs[r].second});
+          ++group.extra_runs;
+        }
+      }
     }
   }
   return lattice;
@@ -262,7 +345,7 @@ template <class Real>
 class AaLattice {
  public:
   AaLattice(const PoreLattice& lattice, const Collision<Real>& collision, const WallLinks& walls)
-      : lattice_(lattice), collision_(collision), walls_(walls), f_(kQ * lattice.cells, Real(0)) {}
+      : lattice_(lattice), collision_(collision), walls_(walls), storage_(kLanes + kQ * lattice.cells, Real(0)), f_(storage_.data() + kLanes) {}
 
   void two_steps() {
     local_sweep();
@@ -272,6 +355,8 @@ class AaLattice {
   }
   /// The incoming population d of cell c (valid after two_steps), as f, not as its deviation.
   double incoming(int d, std::size_t c) const { return double(f_[std::size_t(d) * lattice_.cells + c]) + weight(d); }
+  /// The incoming populations d of every cell as deviations (valid after two_steps).
+  const Real* deviations(int d) const { return f_ + std::size_t(d) * lattice_.cells; }
   /// The same as its deviation from the rest weight, to read or to set (a start): the state after an odd step.
   Real& deviation(int d, std::size_t c) { return f_[std::size_t(d) * lattice_.cells + c]; }
 
@@ -280,7 +365,7 @@ class AaLattice {
   void local_sweep() {
     const std::size_t n = lattice_.cells;
     const auto blocks = std::int64_t((n + kBlock - 1) / kBlock);
-    Real* f = f_.data();
+    Real* f = f_;
     const Collision<Real>& collide = collision_;
 #pragma omp parallel for schedule(static)
     for (std::int64_t b = 0; b < blocks; ++b) {
@@ -297,24 +382,20 @@ class AaLattice {
     }
   }
 
-  /// Odd step: the populations are the neighbours' slots. Gathered cell by cell into a block buffer (scalar
-  /// loads: vector gathers and scatters are slower here), collided there in one vector loop, scattered back.
+  /// Odd step: the populations are the neighbours' slots. Gathered into a block buffer, collided there in one
+  /// vector loop, scattered back.
   void exchange_sweep() {
     const std::size_t n = lattice_.cells;
     const auto blocks = std::int64_t((n + kBlock - 1) / kBlock);
-    Real* f = f_.data();
-    const std::uint32_t* slots = lattice_.slot.data();
+    Real* f = f_;
     const Collision<Real>& collide = collision_;
 #pragma omp parallel for schedule(static)
     for (std::int64_t b = 0; b < blocks; ++b) {
       const std::size_t begin = std::size_t(b) * kBlock, end = std::min(n, begin + kBlock), m = end - begin;
       alignas(64) Real buffer[kQ][kBlock];
-      for (std::size_t i = 0; i < m; ++i) {
-        const std::uint32_t* slot = slots + (begin + i) * (kQ - 1);
-        buffer[0][i] = f[begin + i];
-#pragma GCC unroll 18
-        for (int d = 1; d < kQ; ++d) buffer[opposite(d)][i] = f[slot[d - 1]];
-      }
+#pragma omp simd
+      for (std::size_t i = 0; i < m; ++i) buffer[0][i] = f[begin + i];
+      exchange_block(begin, m, [&](const Real* slots, unsigned lanes, int d, std::size_t i) { copy_lanes(slots, lanes, &buffer[opposite(d)][i]); });
 #pragma omp simd
       for (std::size_t i = 0; i < m; ++i) {
         Real in[kQ], out[kQ];
@@ -324,19 +405,63 @@ class AaLattice {
 #pragma GCC unroll 19
         for (int d = 0; d < kQ; ++d) buffer[d][i] = out[d];
       }
-      for (std::size_t i = 0; i < m; ++i) {
-        const std::uint32_t* slot = slots + (begin + i) * (kQ - 1);
-        f[begin + i] = buffer[0][i];
+#pragma omp simd
+      for (std::size_t i = 0; i < m; ++i) f[begin + i] = buffer[0][i];
+      exchange_block(begin, m, [&](Real* slots, unsigned lanes, int d, std::size_t i) { copy_lanes(&buffer[d][i], lanes, slots); });
+    }
+  }
+
+  /// Calls copy(slots, lanes, d, i) for the exchange slots of the block's cells begin .. begin + m - 1 along
+  /// every direction d = 1..18: the lanes (bits) of `slots` (where lane 0's would be) belong to the cells from
+  /// the block's i-th on. With kLaneGroups a group's own slots, its runs and its extra runs; else cell by cell.
+  template <class Copy>
+  void exchange_block(std::size_t begin, std::size_t m, const Copy& copy) {
+    const std::size_t n = lattice_.cells;
+    if (!kLaneGroups) {
+      const std::uint32_t* slot = lattice_.slot.data() + begin * (kQ - 1);
+      for (std::size_t i = 0; i < m; ++i, slot += kQ - 1)
 #pragma GCC unroll 18
-        for (int d = 1; d < kQ; ++d) f[slot[d - 1]] = buffer[d][i];
+        for (int d = 1; d < kQ; ++d) copy(f_ + slot[d - 1], 1u, d, i);
+      return;
+    }
+    Real* storage = storage_.data();
+    for (std::size_t i = 0; i < m; i += kLanes) {
+      const std::size_t c0 = begin + i;
+      const LaneGroup& group = lattice_.groups[c0 / kLanes];
+#pragma GCC unroll 18
+      for (int d = 1; d < kQ; ++d) {
+        copy(f_ + std::size_t(opposite(d)) * n + c0, unsigned(group.own[d - 1]), d, i);
+#pragma GCC unroll 3
+        for (std::size_t r = 0; r < kRuns; ++r) copy(storage + group.base[d - 1][r], unsigned(group.lanes[d - 1][r]), d, i);
+      }
+      for (std::size_t r = group.first_extra; r < group.first_extra + group.extra_runs; ++r) {
+        const ExtraRun& run = lattice_.extra[r];
+        copy(storage + run.base, unsigned(run.lanes), int(run.direction), i);
       }
     }
+  }
+
+  /// The values of the given lanes (bits) from `from` into `to`, the others untouched: masked vector loads and
+  /// stores with kLaneGroups (a mask with no lane touches no memory), else one value (lanes = 1).
+  static void copy_lanes(const Real* from, unsigned lanes, Real* to) {
+#ifdef __AVX512F__
+    if constexpr (std::is_same_v<Real, float>) {
+      _mm512_mask_storeu_ps(to, __mmask16(lanes), _mm512_maskz_loadu_ps(__mmask16(lanes), from));
+    } else {
+      static_assert(kLanes == 16, "two vectors of 8 doubles");
+      _mm512_mask_storeu_pd(to, __mmask8(lanes), _mm512_maskz_loadu_pd(__mmask8(lanes), from));
+      _mm512_mask_storeu_pd(to + 8, __mmask8(lanes >> 8), _mm512_maskz_loadu_pd(__mmask8(lanes >> 8), from + 8));
+    }
+#else
+    (void)lanes;
+    *to = *from;
+#endif
   }
 
   /// The interpolated bounce-back (WallLinks) after a step of the given parity (0: odd, 1: even).
   void bounce_back_at_walls(int parity) {
     const auto cells = std::int64_t(walls_.cell.size());
-    Real* f = f_.data();
+    Real* f = f_;
     const WallLinks& w = walls_;
     const WallLinks::Slots* slots = w.slots[parity].data();
 #pragma omp parallel for schedule(static)
@@ -358,7 +483,8 @@ class AaLattice {
   const PoreLattice& lattice_;
   Collision<Real> collision_;
   const WallLinks& walls_;
-  std::vector<Real> f_;
+  std::vector<Real> storage_;  ///< kLanes values before the populations (PoreLattice)
+  Real* f_;
 };
 
 /// k, tortuosity and the flux through every plane between x slices, from the state after an odd step. The plane
@@ -381,17 +507,37 @@ void measure(const AaLattice<Real>& state, const PoreLattice& lattice, std::int6
              double nu, PermeabilityResult& result) {
   double flux = 0, magnitude = 0;
   std::vector<double> into_from_below(std::size_t(nx), 0.0), into_from_above(std::size_t(nx), 0.0);
-  for (std::size_t c = 0; c < lattice.cells; ++c) {
-    double from_below = 0, from_above = 0;
-    for (int d = 0; d < kQ; ++d)
+  // Block by block, direction by direction (vector loops), the same sums per cell as cell_velocity; then across
+  // cells in cell order.
+  for (std::size_t begin = 0; begin < lattice.cells; begin += kBlock) {
+    const std::size_t m = std::min(kBlock, lattice.cells - begin);
+    double rho[kBlock] = {}, jx[kBlock] = {}, jy[kBlock] = {}, jz[kBlock] = {}, from_below[kBlock] = {}, from_above[kBlock] = {};
+    const std::uint32_t* fluid = lattice.fluid.data() + begin;
+    for (int d = 0; d < kQ; ++d) {
+      const Real* deviation = state.deviations(d) + begin;
       // Arrived along d from x - c_d: a fluid cell there (not a bounce-back); deviations, so the rest weights of
       // the two crossing directions cancel.
-      if (kVx[d] != 0 && lattice.fluid_neighbour(opposite(d), c))
-        (kVx[d] > 0 ? from_below : from_above) += state.incoming(d, c) - weight(d);
-    const auto [ux, uy, uz] = cell_velocity(state, c, g);
-    flux += ux, magnitude += std::sqrt(ux * ux + uy * uy + uz * uz);
-    into_from_below[std::size_t(lattice.slice[c])] += from_below;
-    into_from_above[std::size_t(lattice.slice[c])] += from_above;
+      double* crossed = kVx[d] > 0 ? from_below : from_above;
+      const std::uint32_t upstream = d == 0 ? 0u : 1u << (opposite(d) - 1);
+#pragma omp simd
+      for (std::size_t i = 0; i < m; ++i) {
+        const double fd = double(deviation[i]) + weight(d);
+        rho[i] += fd, jx[i] += kVx[d] * fd, jy[i] += kVy[d] * fd, jz[i] += kVz[d] * fd;
+        if (kVx[d] != 0 && (fluid[i] & upstream)) crossed[i] += fd - weight(d);
+      }
+    }
+    double ux[kBlock], speed[kBlock];
+#pragma omp simd
+    for (std::size_t i = 0; i < m; ++i) {
+      ux[i] = (jx[i] + 0.5 * g) / rho[i];
+      const double uy = jy[i] / rho[i], uz = jz[i] / rho[i];
+      speed[i] = std::sqrt(ux[i] * ux[i] + uy * uy + uz * uz);
+    }
+    for (std::size_t i = 0; i < m; ++i) {
+      flux += ux[i], magnitude += speed[i];
+      into_from_below[std::size_t(lattice.slice[begin + i])] += from_below[i];
+      into_from_above[std::size_t(lattice.slice[begin + i])] += from_above[i];
+    }
   }
   result.permeability = nu * flux / image_voxels / g;
   result.tortuosity = magnitude / flux;
@@ -449,9 +595,11 @@ PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& optio
   PermeabilityResult result;
   result.tau = options.tau > 0 ? options.tau : balanced_tau(lattice, image.nx());
   result.percolating_porosity = double(lattice.cells) / double(image.size());
-  result.bytes_per_cell = double(kQ * sizeof(Real) + (kQ - 1) * sizeof(std::uint32_t) + sizeof(std::int32_t) + sizeof(std::int64_t));
+  const double slot_bytes = double(lattice.groups.size() * sizeof(LaneGroup) + lattice.extra.size() * sizeof(ExtraRun));
+  result.bytes_per_cell = double(kQ * sizeof(Real) + sizeof(std::int32_t) + sizeof(std::int64_t) + sizeof(std::uint32_t)) +
+                          slot_bytes / double(lattice.cells);
   // Per fluid update on average: the populations read and written in place each step, the slots in odd steps.
-  result.bytes_per_update = double(2 * kQ * sizeof(Real)) + 0.5 * double((kQ - 1) * sizeof(std::uint32_t));
+  result.bytes_per_update = double(2 * kQ * sizeof(Real)) + 0.5 * slot_bytes / double(lattice.cells);
   const double nu = (result.tau - 0.5) / 3.0;
   const WallLinks walls = wall_links(image, lattice, options);
   result.interpolated_links = walls.size();

@@ -257,6 +257,49 @@ TEST(LbmPermeability, MirrorImagesOfTheSampleHaveTheSamePermeability) {
   EXPECT_NEAR(lbm_permeability(swapped, exact).permeability, k, 1e-6 * k);
 }
 
+TEST(LbmPermeability, APeriodicShiftOfTheSampleGivesTheSameFlow) {
+  // Periodic on every face, a shift in y and z is the same sample, its cells in another order: they fall into
+  // other groups of the odd step's vector loads and stores (single and double precision), so every cell must
+  // still exchange with its own neighbours. The cells' arithmetic is the same; only the order of the sums over
+  // the cells differs.
+  const std::int64_t n = 20;
+  const meshing::VoxelImage image = random_pack(n, 5);
+  meshing::VoxelImage shifted = image;
+  for (std::int64_t k = 0; k < n; ++k)
+    for (std::int64_t j = 0; j < n; ++j)
+      for (std::int64_t i = 0; i < n; ++i) shifted.data[shifted.index(i, (j + 3) % n, (k + 7) % n)] = image.data[image.index(i, j, k)];
+  for (const bool single : {true, false}) {
+    LbmOptions periodic;
+    periodic.periodic_sides = true, periodic.single_precision = single;
+    const PermeabilityResult a = lbm_permeability(image, periodic), b = lbm_permeability(shifted, periodic);
+    ASSERT_TRUE(a.converged);
+    EXPECT_EQ(a.steps, b.steps);
+    EXPECT_NEAR(b.permeability, a.permeability, 1e-12 * a.permeability);
+    EXPECT_NEAR(b.tortuosity, a.tortuosity, 1e-12 * a.tortuosity);
+  }
+}
+
+TEST(LbmPermeability, StackedCopiesOfAChannelHaveItsPermeability) {
+  // A 2 x 2 channel along x in solid (8 cells), and copies of it stacked in z: the same flow in every copy, so
+  // the same k per image voxel, whether the pore space is less than one of the odd step's groups of 16 cells,
+  // exactly one (2 copies) or several and a partial one (9 copies).
+  const auto channels = [](std::int64_t copies) {
+    meshing::VoxelImage image = open_box(2, 4, 4 * copies);
+    for (std::int64_t k = 0; k < image.nz(); ++k)
+      for (std::int64_t j = 0; j < 4; ++j)
+        for (std::int64_t i = 0; i < 2; ++i) image.data[image.index(i, j, k)] = (j == 0 || j == 3 || k % 4 == 0 || k % 4 == 3) ? 1 : 0;
+    return image;
+  };
+  const PermeabilityResult one = lbm_permeability(channels(1));
+  ASSERT_TRUE(one.converged);
+  ASSERT_GT(one.permeability, 0.0);
+  for (const std::int64_t copies : {2, 9}) {
+    const PermeabilityResult many = lbm_permeability(channels(copies));
+    EXPECT_EQ(many.steps, one.steps);
+    EXPECT_NEAR(many.permeability, one.permeability, 1e-12 * one.permeability) << copies << " copies";
+  }
+}
+
 TEST(LbmPermeability, DoesNotDependOnTheRelaxationTime) {
   LbmOptions slow, fast;
   slow.tau = 0.8, fast.tau = 1.5;

@@ -54,9 +54,10 @@ FractalDimension fractal_dimension(const meshing::VoxelImage& image, std::vector
 /// log10(n), 10))), the last side n itself; powers of two up to n below 10.
 std::vector<std::size_t> box_counting_sides(std::int64_t smallest);
 
-/// Pore voxels joined through face neighbours to the face x = `face` (0 or nx - 1), the domain not periodic:
-/// 1 per wet voxel. Shared by succolarity (the flood from x = 0) and the LBM (the pore space joining both faces).
-std::vector<std::uint8_t> wet_from_face(const meshing::VoxelImage& image, std::int64_t face);
+/// Pore voxels joined through face neighbours to the face x = `face` (0 or nx - 1): 1 per wet voxel. The domain
+/// is not periodic in x; in y and z it is where `periodic_sides` says so (the LBM's option). Shared by
+/// succolarity (the flood from x = 0) and the LBM (the pore space joining both faces).
+std::vector<std::uint8_t> wet_from_face(const meshing::VoxelImage& image, std::int64_t face, bool periodic_sides = false);
 
 /// Succolarity along +x (de Melo & Conci 2013; properties.md §4.6): pore voxels wetted by a flood from the x = 0
 /// face through face neighbours, boxes of side `box` (raster from the origin, partial boxes dropped), each with
