@@ -88,6 +88,11 @@ constexpr bool kLaneGroups = false;
 #endif
 constexpr std::size_t kLanes = 16;
 constexpr std::size_t kRuns = 3;
+/// The odd step asks for the first run's and the own slots' cache lines of the group this many ahead: with ~40
+/// lines in flight per group (a stream per direction and array) the hardware prefetchers lose track and a group
+/// waits on memory; ahead the loads overlap. On the 200^3 Berea (120 MB of populations) 1.12x faster, 2 and 8
+/// groups ahead or every run less; on the 100^3 (in cache) no change.
+constexpr std::size_t kPrefetchGroups = 4;
 using LaneMask = std::uint16_t;
 
 /// How a group of kLanes consecutive cells exchanges its populations along each direction d in the odd step.
@@ -345,7 +350,7 @@ template <class Real>
 class AaLattice {
  public:
   AaLattice(const PoreLattice& lattice, const Collision<Real>& collision, const WallLinks& walls)
-      : lattice_(lattice), collision_(collision), walls_(walls), storage_(kLanes + kQ * lattice.cells, Real(0)), f_(storage_.data() + kLanes) {}
+      : lattice_(lattice), collision_(collision), walls_(walls), storage_(kLanes + kQ * lattice.cells + kLanes, Real(0)), f_(storage_.data() + kLanes) {}
 
   void two_steps() {
     local_sweep();
@@ -395,7 +400,7 @@ class AaLattice {
       alignas(64) Real buffer[kQ][kBlock];
 #pragma omp simd
       for (std::size_t i = 0; i < m; ++i) buffer[0][i] = f[begin + i];
-      exchange_block(begin, m, [&](const Real* slots, unsigned lanes, int d, std::size_t i) { copy_lanes(slots, lanes, &buffer[opposite(d)][i]); });
+      exchange_block<true>(begin, m, [&](const Real* slots, unsigned lanes, int d, std::size_t i) { copy_lanes(slots, lanes, &buffer[opposite(d)][i]); });
 #pragma omp simd
       for (std::size_t i = 0; i < m; ++i) {
         Real in[kQ], out[kQ];
@@ -407,14 +412,15 @@ class AaLattice {
       }
 #pragma omp simd
       for (std::size_t i = 0; i < m; ++i) f[begin + i] = buffer[0][i];
-      exchange_block(begin, m, [&](Real* slots, unsigned lanes, int d, std::size_t i) { copy_lanes(&buffer[d][i], lanes, slots); });
+      exchange_block<false>(begin, m, [&](Real* slots, unsigned lanes, int d, std::size_t i) { copy_lanes(&buffer[d][i], lanes, slots); });
     }
   }
 
   /// Calls copy(slots, lanes, d, i) for the exchange slots of the block's cells begin .. begin + m - 1 along
   /// every direction d = 1..18: the lanes (bits) of `slots` (where lane 0's would be) belong to the cells from
-  /// the block's i-th on. With kLaneGroups a group's own slots, its runs and its extra runs; else cell by cell.
-  template <class Copy>
+  /// the block's i-th on. With kLaneGroups a group's own slots, its runs and its extra runs (and, with kPrefetch,
+  /// the prefetches kPrefetchGroups ahead); else cell by cell.
+  template <bool kPrefetch, class Copy>
   void exchange_block(std::size_t begin, std::size_t m, const Copy& copy) {
     const std::size_t n = lattice_.cells;
     if (!kLaneGroups) {
@@ -428,6 +434,14 @@ class AaLattice {
     for (std::size_t i = 0; i < m; i += kLanes) {
       const std::size_t c0 = begin + i;
       const LaneGroup& group = lattice_.groups[c0 / kLanes];
+      if (kPrefetch && c0 + kPrefetchGroups * kLanes < n) {
+        const LaneGroup& ahead = lattice_.groups[c0 / kLanes + kPrefetchGroups];
+#pragma GCC unroll 18
+        for (int d = 1; d < kQ; ++d) {
+          __builtin_prefetch(storage + ahead.base[d - 1][0]);
+          __builtin_prefetch(f_ + std::size_t(opposite(d)) * n + c0 + kPrefetchGroups * kLanes);
+        }
+      }
 #pragma GCC unroll 18
       for (int d = 1; d < kQ; ++d) {
         copy(f_ + std::size_t(opposite(d)) * n + c0, unsigned(group.own[d - 1]), d, i);
@@ -483,7 +497,9 @@ class AaLattice {
   const PoreLattice& lattice_;
   Collision<Real> collision_;
   const WallLinks& walls_;
-  std::vector<Real> storage_;  ///< kLanes values before the populations (PoreLattice)
+  /// kLanes values before the populations (PoreLattice) and after them: every masked access's 16 lanes lie in it,
+  /// those it does not touch included (a checker need not know the mask).
+  std::vector<Real> storage_;
   Real* f_;
 };
 
