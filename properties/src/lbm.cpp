@@ -90,7 +90,7 @@ constexpr std::size_t kLanes = 16;
 constexpr std::size_t kRuns = 3;
 /// The odd step asks for the first run's and the own slots' cache lines of the group this many ahead: with ~40
 /// lines in flight per group (a stream per direction and array) the hardware prefetchers lose track and a group
-/// waits on memory; ahead the loads overlap. On the 200^3 Berea (120 MB of populations) 1.12x faster, 2 and 8
+/// waits on memory; ahead the loads overlap. On the 200^3 Berea (122 MB of populations) 1.2x faster, 2 and 8
 /// groups ahead or every run less; on the 100^3 (in cache) no change.
 constexpr std::size_t kPrefetchGroups = 4;
 using LaneMask = std::uint16_t;
