@@ -358,11 +358,9 @@ class AaLattice {
     exchange_sweep();
     bounce_back_at_walls(0);
   }
-  /// The incoming population d of cell c (valid after two_steps), as f, not as its deviation.
-  double incoming(int d, std::size_t c) const { return double(f_[std::size_t(d) * lattice_.cells + c]) + weight(d); }
-  /// The incoming populations d of every cell as deviations (valid after two_steps).
+  /// The incoming populations d of every cell as deviations from the rest weight (valid after two_steps).
   const Real* deviations(int d) const { return f_ + std::size_t(d) * lattice_.cells; }
-  /// The same as its deviation from the rest weight, to read or to set (a start): the state after an odd step.
+  /// The incoming population d of cell c as its deviation, to read or to set (a start): the state after an odd step.
   Real& deviation(int d, std::size_t c) { return f_[std::size_t(d) * lattice_.cells + c]; }
 
  private:
@@ -503,56 +501,54 @@ class AaLattice {
   Real* f_;
 };
 
+/// The velocities (with the half-force shift) of the cells begin .. begin + m - 1 (at most kBlock) from their
+/// incoming populations after an odd step, and what each received across the planes x -/+ 1/2 in the last
+/// streaming (from a fluid cell there, not a bounce-back): vector loops direction by direction.
+struct BlockFlow {
+  double ux[kBlock], uy[kBlock], uz[kBlock], from_below[kBlock], from_above[kBlock];
+};
+template <class Real>
+void block_flow(const AaLattice<Real>& state, const PoreLattice& lattice, std::size_t begin, std::size_t m, double g, BlockFlow& out) {
+  double rho[kBlock] = {}, jx[kBlock] = {}, jy[kBlock] = {}, jz[kBlock] = {};
+  std::fill(out.from_below, out.from_below + m, 0.0);
+  std::fill(out.from_above, out.from_above + m, 0.0);
+  const std::uint32_t* fluid = lattice.fluid.data() + begin;
+  for (int d = 0; d < kQ; ++d) {
+    const Real* deviation = state.deviations(d) + begin;
+    // Deviations across the planes, so the rest weights of the two crossing directions cancel.
+    double* crossed = kVx[d] > 0 ? out.from_below : out.from_above;
+    const std::uint32_t upstream = d == 0 ? 0u : 1u << (opposite(d) - 1);
+#pragma omp simd
+    for (std::size_t i = 0; i < m; ++i) {
+      const double fd = double(deviation[i]) + weight(d);
+      rho[i] += fd, jx[i] += kVx[d] * fd, jy[i] += kVy[d] * fd, jz[i] += kVz[d] * fd;
+      if (kVx[d] != 0 && (fluid[i] & upstream)) crossed[i] += fd - weight(d);
+    }
+  }
+#pragma omp simd
+  for (std::size_t i = 0; i < m; ++i) out.ux[i] = (jx[i] + 0.5 * g) / rho[i], out.uy[i] = jy[i] / rho[i], out.uz[i] = jz[i] / rho[i];
+}
+
 /// k, tortuosity and the flux through every plane between x slices, from the state after an odd step. The plane
 /// flux counts the populations that crossed it in the last streaming (mass conservation makes it the same for
 /// every plane at steady state, which the nodal velocities do not show as sharply). Sums in cell order, so the
 /// result does not depend on the thread count.
-/// The velocity (with the half-force shift) of cell c from its incoming populations.
-template <class Real>
-std::array<double, 3> cell_velocity(const AaLattice<Real>& state, std::size_t c, double g) {
-  double rho = 0, jx = 0, jy = 0, jz = 0;
-  for (int d = 0; d < kQ; ++d) {
-    const double fd = state.incoming(d, c);
-    rho += fd, jx += kVx[d] * fd, jy += kVy[d] * fd, jz += kVz[d] * fd;
-  }
-  return {(jx + 0.5 * g) / rho, jy / rho, jz / rho};
-}
-
 template <class Real>
 void measure(const AaLattice<Real>& state, const PoreLattice& lattice, std::int64_t nx, double image_voxels, double g,
              double nu, PermeabilityResult& result) {
   double flux = 0, magnitude = 0;
   std::vector<double> into_from_below(std::size_t(nx), 0.0), into_from_above(std::size_t(nx), 0.0);
-  // Block by block, direction by direction (vector loops), the same sums per cell as cell_velocity; then across
-  // cells in cell order.
+  BlockFlow flow;
   for (std::size_t begin = 0; begin < lattice.cells; begin += kBlock) {
     const std::size_t m = std::min(kBlock, lattice.cells - begin);
-    double rho[kBlock] = {}, jx[kBlock] = {}, jy[kBlock] = {}, jz[kBlock] = {}, from_below[kBlock] = {}, from_above[kBlock] = {};
-    const std::uint32_t* fluid = lattice.fluid.data() + begin;
-    for (int d = 0; d < kQ; ++d) {
-      const Real* deviation = state.deviations(d) + begin;
-      // Arrived along d from x - c_d: a fluid cell there (not a bounce-back); deviations, so the rest weights of
-      // the two crossing directions cancel.
-      double* crossed = kVx[d] > 0 ? from_below : from_above;
-      const std::uint32_t upstream = d == 0 ? 0u : 1u << (opposite(d) - 1);
+    block_flow(state, lattice, begin, m, g, flow);
+    double speed[kBlock];
 #pragma omp simd
-      for (std::size_t i = 0; i < m; ++i) {
-        const double fd = double(deviation[i]) + weight(d);
-        rho[i] += fd, jx[i] += kVx[d] * fd, jy[i] += kVy[d] * fd, jz[i] += kVz[d] * fd;
-        if (kVx[d] != 0 && (fluid[i] & upstream)) crossed[i] += fd - weight(d);
-      }
-    }
-    double ux[kBlock], speed[kBlock];
-#pragma omp simd
+    for (std::size_t i = 0; i < m; ++i) speed[i] = std::sqrt(flow.ux[i] * flow.ux[i] + flow.uy[i] * flow.uy[i] + flow.uz[i] * flow.uz[i]);
     for (std::size_t i = 0; i < m; ++i) {
-      ux[i] = (jx[i] + 0.5 * g) / rho[i];
-      const double uy = jy[i] / rho[i], uz = jz[i] / rho[i];
-      speed[i] = std::sqrt(ux[i] * ux[i] + uy * uy + uz * uz);
-    }
-    for (std::size_t i = 0; i < m; ++i) {
-      flux += ux[i], magnitude += speed[i];
-      into_from_below[std::size_t(lattice.slice[begin + i])] += from_below[i];
-      into_from_above[std::size_t(lattice.slice[begin + i])] += from_above[i];
+      flux += flow.ux[i], magnitude += speed[i];
+      into_from_below[std::size_t(lattice.slice[begin + i])] += flow.from_below[i];
+      into_from_above[std::size_t(lattice.slice[begin + i])] += flow.from_above[i];
     }
   }
   result.permeability = nu * flux / image_voxels / g;
@@ -611,7 +607,8 @@ PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& optio
   PermeabilityResult result;
   result.tau = options.tau > 0 ? options.tau : balanced_tau(lattice, image.nx());
   result.percolating_porosity = double(lattice.cells) / double(image.size());
-  const double slot_bytes = double(lattice.groups.size() * sizeof(LaneGroup) + lattice.extra.size() * sizeof(ExtraRun));
+  const double slot_bytes = double(lattice.groups.size() * sizeof(LaneGroup) + lattice.extra.size() * sizeof(ExtraRun) +
+                                   lattice.slot.size() * sizeof(std::uint32_t));
   result.bytes_per_cell = double(kQ * sizeof(Real) + sizeof(std::int32_t) + sizeof(std::int64_t) + sizeof(std::uint32_t)) +
                           slot_bytes / double(lattice.cells);
   // Per fluid update on average: the populations read and written in place each step, the slots in odd steps.
@@ -646,9 +643,14 @@ PermeabilityResult run(const meshing::VoxelImage& image, const LbmOptions& optio
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (options.keep_velocity) {
     result.velocity.assign(3 * image.size(), 0.0);
-    for (std::size_t c = 0; c < lattice.cells; ++c) {
-      const std::array<double, 3> u = cell_velocity(state, c, options.force);
-      for (int a = 0; a < 3; ++a) result.velocity[3 * std::size_t(lattice.voxel[c]) + std::size_t(a)] = u[a];
+    BlockFlow flow;
+    for (std::size_t begin = 0; begin < lattice.cells; begin += kBlock) {
+      const std::size_t m = std::min(kBlock, lattice.cells - begin);
+      block_flow(state, lattice, begin, m, options.force, flow);
+      for (std::size_t i = 0; i < m; ++i) {
+        double* u = &result.velocity[3 * std::size_t(lattice.voxel[begin + i])];
+        u[0] = flow.ux[i], u[1] = flow.uy[i], u[2] = flow.uz[i];
+      }
     }
   }
   result.mflups = double(lattice.cells) * double(result.steps) / std::max(result.seconds, 1e-9) / 1e6;
