@@ -20,7 +20,7 @@ namespace demfem::dem {
 // per-body ratio rather than the contact's beta matters for rotation: the tangential dashpots act on
 // I = 0.4 m R^2 through R^2 and make rotation far more damped (and the explicit step shorter) than
 // translation. K includes at least one wall contact per sphere, so an isolated sphere is covered too.
-double DemSystem::stable_limit() const {
+void DemSystem::sphere_stable_limits(std::vector<double>& translation_limit, std::vector<double>& rotation_limit) const {
   const Particles& p = particles_;
   const std::size_t n = p.size();
   using Dof = DofLoad;
@@ -72,7 +72,8 @@ double DemSystem::stable_limit() const {
     const double zeta = dof.damping / (2.0 * std::sqrt(inertia * dof.stiffness));
     return (std::sqrt(1.0 + zeta * zeta) - zeta) * std::sqrt(inertia / dof.stiffness);
   };
-  double limit = std::numeric_limits<double>::infinity();
+  translation_limit.assign(n, std::numeric_limits<double>::infinity());
+  rotation_limit.assign(n, std::numeric_limits<double>::infinity());
   for (std::size_t k = 0; k < n; ++k) {
     if (p.prescribed[k]) continue;
     // The floor: the sphere on a wall at no overlap (a = L = R, DESIGN.md §4; a Hertz contact at its
@@ -86,14 +87,59 @@ double DemSystem::stable_limit() const {
                       ? translation[k]
                       : Dof{std::max(wall.kn, wall.ks), std::max(wall.cn, wall.cs)};
     const Dof r = rotation[k].stiffness > wall.ks * arm2 ? rotation[k] : Dof{wall.ks * arm2, wall.cs * arm2};
-    limit = std::min({limit, limit_of(p.mass[k], t), limit_of(p.inertia[k], r)});
+    translation_limit[k] = limit_of(p.mass[k], t);
+    rotation_limit[k] = limit_of(p.inertia[k], r);
   }
+}
+
+double DemSystem::stable_limit() const {
+  std::vector<double> translation, rotation;
+  sphere_stable_limits(translation, rotation);
+  double limit = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < translation.size(); ++k) limit = std::min({limit, translation[k], rotation[k]});
   return limit;
+}
+
+// Density scaling by the stable step (EngineParams::density_scaling_quantile): a sphere whose translation or
+// rotation limits the step below the quantile's sphere gets the mass or moment of inertia that brings that limit
+// up to it. The limit f sqrt(M / K) grows at least as sqrt(M) (the damping correction f grows as M does, its
+// ratio C / (2 sqrt(M K)) falling), so scaling M by (target / limit)^2 reaches the target; but a heavier sphere
+// also raises the dashpots of its contacts (c = 2 beta sqrt(m_c k)), which shortens its neighbours' damped limits,
+// so the pass is repeated on the spheres still below the target (a few passes; each raises fewer).
+void DemSystem::scale_masses_to_step_quantile(double quantile) {
+  constexpr int kPasses = 4;
+  std::vector<double> translation, rotation;
+  sphere_stable_limits(translation, rotation);
+  std::vector<double> limits;
+  for (std::size_t k = 0; k < translation.size(); ++k)
+    if (!particles_.prescribed[k]) limits.push_back(std::min(translation[k], rotation[k]));
+  if (limits.empty()) return;
+  const auto at = limits.begin() + static_cast<std::ptrdiff_t>(quantile * static_cast<double>(limits.size() - 1));
+  std::nth_element(limits.begin(), at, limits.end());
+  const double target = *at;
+  Particles& p = particles_;
+  const auto raise = [target](double limit, double& inertia, double& inverse) {
+    if (!(limit < target)) return false;
+    inertia *= (target / limit) * (target / limit);
+    inverse = 1.0 / inertia;
+    return true;
+  };
+  for (int pass = 0; pass < kPasses; ++pass) {
+    if (pass > 0) sphere_stable_limits(translation, rotation);
+    bool raised = false;
+    for (std::size_t k = 0; k < translation.size(); ++k) {
+      if (p.prescribed[k]) continue;
+      raised |= raise(translation[k], p.mass[k], p.inv_mass[k]);
+      raised |= raise(rotation[k], p.inertia[k], p.inv_inertia[k]);
+    }
+    if (!raised) return;
+  }
 }
 
 void DemSystem::initialize() {
   rebuild_neighbours();
   compute_forces(0.0, false);
+  if (params_.density_scaling_quantile > 0.0) scale_masses_to_step_quantile(params_.density_scaling_quantile);
   stable_dt_ = smallest_stable_dt_ = stable_limit();
   if (!std::isfinite(stable_dt_) && params_.time_step == 0.0)
     throw InputError("every sphere moves prescribed: give time_step, there is no stable limit to derive it from");

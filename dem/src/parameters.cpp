@@ -153,6 +153,8 @@ const std::vector<Key>& keys() {
     k.push_back(number_key("density", one([](DemParameters& p) -> double& { return p.engine.density; })));
     k.push_back(number_key("mass_scale", one([](DemParameters& p) -> double& { return p.engine.mass_scale; })));
     k.push_back(number_key("min_mass_radius", one([](DemParameters& p) -> double& { return p.engine.min_mass_radius; })));
+    k.push_back(number_key("density_scaling_quantile",
+                           one([](DemParameters& p) -> double& { return p.engine.density_scaling_quantile; })));
     k.push_back(number_key("local_damping", one([](DemParameters& p) -> double& { return p.engine.local_damping; })));
     k.push_back(choice_key<StiffnessLength>(
         "stiffness_length",
@@ -226,6 +228,8 @@ void EngineParams::validate() const {
   require_positive("density", density);
   require_positive("mass_scale", mass_scale);
   require_non_negative("min_mass_radius", min_mass_radius);
+  require_non_negative("density_scaling_quantile", density_scaling_quantile);
+  if (density_scaling_quantile >= 1.0) throw InputError("density_scaling_quantile must be below 1");
   require_non_negative("local_damping", local_damping);
   if (local_damping >= 1.0) throw InputError("local_damping must be below 1");
   require_non_negative("time_step", time_step);

@@ -134,6 +134,11 @@ StudySpec read_study(const std::string& path) {
     }
     r.reject_unknown();
   }
+  // A study reads its states at rest (held records), where the masses do not matter: density scaling to the median
+  // sphere's stable step by default (EngineParams::density_scaling_quantile): 3.5x fewer DEM steps on a 200^3 Berea
+  // sample, the states' properties as close to the unscaled ones as the holds' tolerance leaves them (README, "The
+  // strain study"); [dem] may set 0.
+  spec.dem.engine.density_scaling_quantile = 0.5;
   dem::read_dem_table(spec.dem, document);
   spec.dem.engine.validate();
   spec.dem.compression.validate();
@@ -144,6 +149,9 @@ StudySpec read_study(const std::string& path) {
     spec.measure_states = spec.measure != "none";
     if (!spec.measure_states) spec.measure.clear();
     spec.voxelize = properties::read_voxelize_options(r);
+    spec.lbm_tolerance = r.number("lbm_tolerance", spec.lbm_tolerance);
+    if (!(spec.lbm_tolerance > 0 && spec.lbm_tolerance < 1))
+      throw InputError(fmt::format("{} must lie in (0, 1) (relative change of k per 100 steps)", r.name("lbm_tolerance")));
     r.reject_unknown();
   }
   properties::parse_property_list(spec.measure, "properties.measure");

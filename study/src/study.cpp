@@ -58,6 +58,7 @@ MeasuredStates measure_states(const StudySpec& spec, const SampleSpec& sample, c
   states.measure.only = properties::parse_property_list(spec.measure, "properties.measure");
   states.voxelize = spec.voxelize;
   states.voxel_size_m = spec.rocks[sample.rock].voxel_size_m;
+  states.measure.lbm.tolerance = spec.lbm_tolerance;
   states.measure.progress = false;  // samples run side by side: the study prints one line per sample
   states.out_dir = (dir / "properties").string();
   const properties::DeformedStates measured = properties::measure_deformed_states(states);

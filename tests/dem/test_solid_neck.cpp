@@ -142,6 +142,46 @@ TEST(SolidNeck, HeldRecordsAreEquilibria) {
   EXPECT_EQ(run.summary()["records_not_in_equilibrium"], 0);
 }
 
+TEST(SolidNeck, DensityScalingToTheMedianStepKeepsTheHeldRecords) {
+  // density_scaling_quantile = 0.5: the spheres whose stable step lies below the median sphere's weigh (or turn)
+  // as much as it takes to reach it, the others keep their mass and inertia; the step is then the median's, and the
+  // held records, which are equilibria, stay where they were.
+  CompressionRequest base_request = voxel_block_request(8, 8, 16, BondRule::kSolidNeck);
+  base_request.record_strains = {0.0025, 0.005, 0.0075};
+  base_request.control_points = {{4, 4, 12}, {2, 6, 4}, {7.5, 0.5, 8}};
+  CompressionRequest scaled_request = base_request;
+  scaled_request.params.engine.density_scaling_quantile = 0.5;
+  CompressionRun base(base_request), scaled(scaled_request);
+  const Particles &light = base.system().particles(), &heavy = scaled.system().particles();
+  std::size_t unchanged = 0;
+  for (std::size_t k = 0; k < light.size(); ++k) {
+    EXPECT_GE(heavy.mass[k], light.mass[k]) << k;
+    EXPECT_GE(heavy.inertia[k], light.inertia[k]) << k;
+    if (heavy.mass[k] == light.mass[k] && heavy.inertia[k] == light.inertia[k]) ++unchanged;
+  }
+  EXPECT_GE(2 * unchanged, light.size()) << "only spheres below the median are scaled";
+  EXPECT_LT(unchanged, light.size());
+  std::vector<double> translation, rotation, limits;
+  base.system().sphere_stable_limits(translation, rotation);
+  for (std::size_t k = 0; k < translation.size(); ++k) limits.push_back(std::min(translation[k], rotation[k]));
+  std::nth_element(limits.begin(), limits.begin() + static_cast<std::ptrdiff_t>(limits.size() - 1) / 2, limits.end());
+  const double median = limits[(limits.size() - 1) / 2];
+  EXPECT_GT(median, 1.5 * base.system().stable_time_step()) << "the block's spheres should differ in stable step";
+  // A heavier sphere also raises the dashpots of its contacts, which shortens its neighbours' damped limits: the
+  // scaling repeats its pass until no sphere is left below the median.
+  EXPECT_NEAR(scaled.system().stable_time_step() / median, 1.0, 0.01);
+  ASSERT_TRUE(base.run());
+  ASSERT_TRUE(scaled.run());
+  EXPECT_LT(scaled.system().step_count(), base.system().step_count());
+  EXPECT_EQ(scaled.summary()["records_not_in_equilibrium"], 0);
+  ASSERT_EQ(base.point_records().size(), scaled.point_records().size());
+  for (std::size_t k = 0; k < base.point_records().size(); ++k) {
+    const double a = scaled.point_records()[k].displacement.z, b = base.point_records()[k].displacement.z;
+    EXPECT_NEAR(a, b, 0.01 * std::abs(b) + 1e-6) << "record " << k;
+  }
+  EXPECT_NEAR(scaled.summary()["modulus"]["value"].get<double>() / base.summary()["modulus"]["value"].get<double>(), 1.0, 0.005);
+}
+
 TEST(SolidNeck, TheRuleNeedsItsNetwork) {
   CompressionRequest r = voxel_block_request(4, 4, 4, BondRule::kSolidNeck);
   r.network = {};

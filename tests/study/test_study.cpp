@@ -86,6 +86,14 @@ TEST(Study, QuickStudyWritesTheLongFormTableResumesAndShards) {
   EXPECT_LE(porosity[2]["value"]["lower"].get<double>(), porosity[2]["value"]["median"].get<double>());
   EXPECT_LE(porosity[2]["value"]["median"].get<double>(), porosity[2]["value"]["upper"].get<double>());
 
+  // The study's states are held equilibria, so its DEM scales the light spheres' masses to the median stable step;
+  // its LBM stops at 1e-5 per 100 steps. Both are written where a user reads the run's settings.
+  const fs::path sample = dir / "one" / "samples" / "s0000";
+  const nlohmann::json dem_run = demfem::read_json((sample / "dem" / "run.json").string());
+  EXPECT_EQ(dem_run["parameters"]["density_scaling_quantile"], 0.5);
+  const nlohmann::json states = demfem::read_json((sample / "properties" / "properties.json").string());
+  EXPECT_EQ(states["states"][0]["properties"]["lbm"]["tolerance"], 1e-5);
+
   // A rerun into the same folder repeats no sample and writes the same table.
   const fs::path result = dir / "one" / "samples" / "s0000" / "result.json";
   const auto written = fs::last_write_time(result);
@@ -203,6 +211,8 @@ TEST(Study, BadStudiesAreRefusedBeforeAnythingIsWrittenAndAFailedSampleSaysWhy) 
       {rock + "[properties]\nmeasure = \"poro\"\n", "poro"},
       {rock + "[properties]\nlbm_walls = \"spheres\"\nvoxel_rule = \"half_volume\"\n", "centre voxel rule"},
       {rock + "[dem]\ndensity = nan\n", "density"},
+      {rock + "[dem]\ndensity_scaling_quantile = 1.0\n", "density_scaling_quantile must be below 1"},
+      {rock + "[properties]\nlbm_tolerance = 0\n", "properties.lbm_tolerance must lie in (0, 1)"},
       {rock + "[rockz]\n", "bad.toml: unknown table or key [rockz]"},
       {rock + "[spheres]\neps = [0.6, 0.6]\n", "spheres.eps lists 0.6 twice"},
       {rock + "[spheres]\neps = []\n", "spheres.eps is an empty list"},

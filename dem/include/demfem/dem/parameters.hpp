@@ -41,6 +41,12 @@ struct EngineParams {
   /// a sphere of this radius. The stable step grows with the lightest sphere (dt ~ r for k ~ r, m ~ r^3), the
   /// equilibrium does not depend on masses; 0 = off. The quasi-static index tells whether the run stayed slow.
   double min_mass_radius = 0.0;
+  /// Density scaling by the stable step, for quasi-static runs whose records are held at rest: every sphere
+  /// whose translation or rotation has a stable step below this quantile of the spheres' gets the mass or moment
+  /// of inertia that brings it up to the quantile's (DemSystem::initialize), so the time step is time_step_safety
+  /// x that instead of x the lightest sphere's. 0 = off; min_mass_radius applies first. The equilibria do not
+  /// depend on masses; the loading rate follows the heavier density (the wave transit time).
+  double density_scaling_quantile = 0.0;
   double local_damping = 0.0;  ///< alpha of Cundall's local damping (dem-model.md §1.6), off by default
   StiffnessLength stiffness_length = StiffnessLength::kCreationDistance;
   double time_step = 0.0;  ///< 0: safety * stable limit; otherwise refused above the limit

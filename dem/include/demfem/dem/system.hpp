@@ -316,6 +316,10 @@ class DemSystem {
   /// the estimate; a given time_step stays as it is).
   void retime();
 
+  /// The stable step of each sphere's translation and rotation at the present contacts (infinite for prescribed
+  /// spheres); the stable time step is the least of them.
+  void sphere_stable_limits(std::vector<double>& translation_limit, std::vector<double>& rotation_limit) const;
+
   double time() const { return time_; }
   std::int64_t step_count() const { return step_; }
   double time_step() const { return dt_; }
@@ -393,6 +397,7 @@ class DemSystem {
   Vec3 wall_contact_force(const typename Law::Params& law, WallContact& contact, double increment_dt);
   void prefetch_pieces(const std::vector<PairKey>& pairs, std::size_t first) const;
   double stable_limit() const;
+  void scale_masses_to_step_quantile(double quantile);
   double stiffness_length(double radius_i, double radius_j, double distance) const;
   /// The parallel-bond section of a plate tie (WallContact::tied): its area radius and L.
   BondSection tie_section(const WallContact& contact) const {

@@ -41,6 +41,10 @@ struct StudySpec {
   dem::DemParameters dem;
   std::string measure;                      // comma-separated property names; empty: all
   properties::VoxelizeOptions voxelize;
+  /// [properties] lbm_tolerance: each state's LBM stops when k changes by less than this per 100 steps. 1e-5, where
+  /// `demfem properties` takes 1e-6: k then lies within ~4e-5 of its converged value (README, "The strain study"),
+  /// a hundredth of what a strain step of 0.005 moves it, in a third fewer steps.
+  double lbm_tolerance = 1e-5;
 };
 
 /// Reads a (resolved) study file; every key is checked and every rock read once here, before any sample runs.
