@@ -118,10 +118,10 @@ void DemSystem::scale_masses_to_step_quantile(double quantile) {
   std::nth_element(limits.begin(), at, limits.end());
   const double target = *at;
   Particles& p = particles_;
-  const auto raise = [target](double limit, double& inertia, double& inverse) {
+  const auto raise = [target](double limit, double& mass_or_inertia, double& inverse) {
     if (!(limit < target)) return false;
-    inertia *= (target / limit) * (target / limit);
-    inverse = 1.0 / inertia;
+    mass_or_inertia *= (target / limit) * (target / limit);
+    inverse = 1.0 / mass_or_inertia;
     return true;
   };
   for (int pass = 0; pass < kPasses; ++pass) {
