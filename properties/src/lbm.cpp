@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <new>
 #include <type_traits>
 #include <vector>
 
@@ -99,9 +100,11 @@ using LaneMask = std::uint16_t;
 /// Lane by lane the slot is the neighbour's (a fluid neighbour) or the cell's own opposite slot (bounce-back,
 /// the lanes of `own`; none past the lattice's last cell). The fluid neighbours of consecutive cells are mostly
 /// consecutive cells, so the neighbours' slots form a few runs, slot = base + lane over the lanes of a mask:
-/// each run is one masked vector load and one masked store, the own slots one more, in place of an indexed
-/// access per lane (and of the 72 bytes of slots per cell that access reads): the odd step 1.6x faster on the
-/// 100^3 Berea. Every direction has room for kRuns runs (an unused one has no lanes) so the loop has no branch
+/// each run is one masked vector access, the own slots one more, in place of an indexed access per lane (and of
+/// the 72 bytes of slots per cell that access reads): the odd step 1.6x faster on the 100^3 Berea. The gather
+/// merges a direction's runs in one register (a masked load each, one store to the block's buffer), the scatter
+/// loads it once (a masked store each): 1.14x faster on the 200^3 Berea than a masked load and store per run
+/// between memory and the buffer (the stores were the odd step's bound). Every direction has room for kRuns runs (an unused one has no lanes) so the loop has no branch
 /// to mispredict: a branch per run made the whole run 1.3x slower, two runs instead of three 1.04x, four 1.16x.
 /// There 97 % of the pairs of group and direction have at most three runs; a direction's further ones are the
 /// group's `extra_runs` (PoreLattice::extra from `first_extra`).
@@ -118,6 +121,14 @@ struct ExtraRun {
   LaneMask lanes;
 };
 
+/// The distance between two directions' populations, in cells: the cells rounded up to whole 4 kB of floats plus
+/// 192 B, so that the same cell's 19 populations fall in 19 different sets of a 4 kB-span L1 (18 x 192 B < 4 kB)
+/// and the odd step's ~40 streams do not evict each other. Measured on the 200^3 Berea, one core, aligned: 1.15x
+/// the MFLUPS of the cells unpadded (whose offsets fall where they may) and 1.08-1.11x than a whole number of 4 kB; any
+/// 64-448 B beyond it alike. (2 MB pages on top were 1.1x slower.)
+constexpr std::size_t kStridePadding = 48;
+std::size_t padded_stride(std::size_t cells) { return (cells + 1023) / 1024 * 1024 + kStridePadding; }
+
 /// The percolating pore space as a list of cells (image order, x fastest) and, for the in-place AA pattern
 /// (Bailey et al. 2009; the sparse list-aa kernel of Wittmann et al.), where each cell exchanges its population
 /// along d in the odd step: slot d of the neighbour x + c_d when that is fluid, else its own slot opposite(d)
@@ -126,6 +137,7 @@ struct ExtraRun {
 /// kLanes, is never negative); the slots by groups of cells (LaneGroup) or, without kLaneGroups, per cell.
 struct PoreLattice {
   std::size_t cells = 0;
+  std::size_t stride = 0;  ///< from one direction's populations to the next's (padded_stride)
   std::vector<std::int32_t> slice;  ///< x of each cell
   std::vector<std::int64_t> voxel;  ///< image index of each cell
   std::vector<LaneGroup> groups;    ///< cells kLanes g .. kLanes g + kLanes - 1
@@ -141,7 +153,7 @@ struct PoreLattice {
       if (group.lanes[d - 1][r] & bit) return group.base[d - 1][r] + lane - std::uint32_t(kLanes);
     for (std::size_t r = group.first_extra; r < group.first_extra + group.extra_runs; ++r)
       if (extra[r].direction == d && (extra[r].lanes & bit)) return extra[r].base + lane - std::uint32_t(kLanes);
-    return std::uint32_t(std::size_t(opposite(d)) * cells + c);
+    return std::uint32_t(std::size_t(opposite(d)) * stride + c);
   }
   bool fluid_neighbour(int d, std::size_t c) const { return fluid[c] >> (d - 1) & 1; }
 };
@@ -160,7 +172,8 @@ PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) 
       lattice.voxel.push_back(std::int64_t(v));
     }
   const std::size_t n = lattice.cells;
-  constexpr std::size_t most = (4294967296ull - kLanes) / kQ;  // a run's base, up to kQ n + kLanes, is 32 bits
+  lattice.stride = padded_stride(n);
+  constexpr std::size_t most = (4294967296ull - 2 * kLanes) / kQ - 1024 - kStridePadding;  // a run's base, up to kQ stride + kLanes, is 32 bits
   if (n > most) throw InputError(fmt::format("lbm: the pore space has {} cells, more than the solver addresses ({})", n, most));
   lattice.groups.resize(kLaneGroups ? (n + kLanes - 1) / kLanes : 0);
   lattice.slot.resize(kLaneGroups ? 0 : (kQ - 1) * n);
@@ -182,13 +195,13 @@ PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) 
         const auto bit = LaneMask(1u << lane);
         if (!kLaneGroups)
           lattice.slot[c * (kQ - 1) + std::size_t(d - 1)] =
-              std::uint32_t(neighbour >= 0 ? std::size_t(d) * n + std::size_t(neighbour) : std::size_t(opposite(d)) * n + c);
+              std::uint32_t(neighbour >= 0 ? std::size_t(d) * lattice.stride + std::size_t(neighbour) : std::size_t(opposite(d)) * lattice.stride + c);
         if (neighbour < 0) {  // bounce-back: the own slot
           group.own[d - 1] = LaneMask(group.own[d - 1] | bit);
           continue;
         }
         lattice.fluid[c] |= 1u << (d - 1);
-        const auto base = std::uint32_t(std::size_t(d) * n + std::size_t(neighbour) + kLanes - lane);
+        const auto base = std::uint32_t(std::size_t(d) * lattice.stride + std::size_t(neighbour) + kLanes - lane);
         std::size_t run = 0;
         while (run < count && runs[run].first != base) ++run;
         if (run == count) runs[count++] = {base, LaneMask(0)};
@@ -235,7 +248,7 @@ struct WallLinks {
 /// Where the incoming population e of cell c is stored after an odd step (its own slot) and after an even one
 /// (the slot its neighbour upstream wrote it to, or its own opposite slot after a bounce-back).
 std::uint32_t incoming_after_odd(const PoreLattice& lattice, int e, std::size_t c) {
-  return std::uint32_t(std::size_t(e) * lattice.cells + c);
+  return std::uint32_t(std::size_t(e) * lattice.stride + c);
 }
 std::uint32_t incoming_after_even(const PoreLattice& lattice, int e, std::size_t c) {
   return e == 0 ? std::uint32_t(c) : lattice.exchange(opposite(e), c);
@@ -330,7 +343,7 @@ WallLinks wall_links(const meshing::VoxelImage& image, const PoreLattice& lattic
         links.cell.push_back(std::uint32_t(c));
         links.first.push_back(std::uint32_t(links.size()));
       }
-      const std::size_t behind = lattice.exchange(opposite(d), c) % lattice.cells;
+      const std::size_t behind = lattice.exchange(opposite(d), c) % lattice.stride;
       links.weight.push_back(w);
       // f*_opp(d)(c) streams to c - c_d, or comes back to c itself when that is solid too.
       links.slots[0].push_back({incoming_after_odd(lattice, opposite(d), c), incoming_after_odd(lattice, d, c),
@@ -343,6 +356,57 @@ WallLinks wall_links(const meshing::VoxelImage& image, const PoreLattice& lattic
   return links;
 }
 
+/// Zeroed memory whose first value starts a cache line: the populations (kLanes values, one line of floats, after
+/// it) then start lines too, and so does every group of kLanes cells (padded_stride is a multiple of kLanes), so
+/// the even step and a group's own slots touch one line per vector instead of two (on std::vector's 16 B
+/// alignment the merged gather ran 1.08x slower than the unmerged one aligned, 1.14x faster once aligned: 200^3).
+template <class T>
+struct CacheLineAllocator {
+  using value_type = T;
+  static constexpr std::align_val_t kLine{64};
+  CacheLineAllocator() = default;
+  template <class U>
+  CacheLineAllocator(const CacheLineAllocator<U>&) {}
+  T* allocate(std::size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), kLine)); }
+  void deallocate(T* p, std::size_t) { ::operator delete(p, kLine); }
+  template <class U>
+  bool operator==(const CacheLineAllocator<U>&) const { return true; }
+  template <class U>
+  bool operator!=(const CacheLineAllocator<U>&) const { return false; }
+};
+
+#ifdef __AVX512F__
+/// The values of kLanes consecutive cells in one register (two for double), moved by masked AVX-512 loads and
+/// stores: a lane whose bit is clear is not touched in memory (a mask with no lane touches no memory at all).
+template <class Real>
+struct Lanes;
+template <>
+struct Lanes<float> {
+  __m512 v;
+  static Lanes load(const float* from) { return {_mm512_loadu_ps(from)}; }
+  static Lanes load(LaneMask lanes, const float* from) { return {_mm512_maskz_loadu_ps(__mmask16(lanes), from)}; }
+  void merge(LaneMask lanes, const float* from) { v = _mm512_mask_loadu_ps(v, __mmask16(lanes), from); }
+  void store(float* to) const { _mm512_storeu_ps(to, v); }
+  void store(LaneMask lanes, float* to) const { _mm512_mask_storeu_ps(to, __mmask16(lanes), v); }
+};
+template <>
+struct Lanes<double> {
+  static_assert(kLanes == 16, "two vectors of 8 doubles");
+  __m512d low, high;
+  static Lanes load(const double* from) { return {_mm512_loadu_pd(from), _mm512_loadu_pd(from + 8)}; }
+  static Lanes load(LaneMask lanes, const double* from) {
+    return {_mm512_maskz_loadu_pd(__mmask8(lanes), from), _mm512_maskz_loadu_pd(__mmask8(lanes >> 8), from + 8)};
+  }
+  void merge(LaneMask lanes, const double* from) {
+    low = _mm512_mask_loadu_pd(low, __mmask8(lanes), from), high = _mm512_mask_loadu_pd(high, __mmask8(lanes >> 8), from + 8);
+  }
+  void store(double* to) const { _mm512_storeu_pd(to, low), _mm512_storeu_pd(to + 8, high); }
+  void store(LaneMask lanes, double* to) const {
+    _mm512_mask_storeu_pd(to, __mmask8(lanes), low), _mm512_mask_storeu_pd(to + 8, __mmask8(lanes >> 8), high);
+  }
+};
+#endif
+
 /// The AA pattern in place on one array of kQ x cells populations (structure of arrays). After an odd step the
 /// array holds the incoming populations of every cell in its own slots (the state measured); the even step
 /// collides them in place into the opposite slots, the odd step reads and writes the neighbours' slots.
@@ -350,7 +414,7 @@ template <class Real>
 class AaLattice {
  public:
   AaLattice(const PoreLattice& lattice, const Collision<Real>& collision, const WallLinks& walls)
-      : lattice_(lattice), collision_(collision), walls_(walls), storage_(kLanes + kQ * lattice.cells + kLanes, Real(0)), f_(storage_.data() + kLanes) {}
+      : lattice_(lattice), collision_(collision), walls_(walls), storage_(kLanes + kQ * lattice.stride + kLanes), f_(storage_.data() + kLanes) {}
 
   void two_steps() {
     local_sweep();
@@ -359,14 +423,14 @@ class AaLattice {
     bounce_back_at_walls(0);
   }
   /// The incoming populations d of every cell as deviations from the rest weight (valid after two_steps).
-  const Real* deviations(int d) const { return f_ + std::size_t(d) * lattice_.cells; }
+  const Real* deviations(int d) const { return f_ + std::size_t(d) * lattice_.stride; }
   /// The incoming population d of cell c as its deviation, to read or to set (a start): the state after an odd step.
-  Real& deviation(int d, std::size_t c) { return f_[std::size_t(d) * lattice_.cells + c]; }
+  Real& deviation(int d, std::size_t c) { return f_[std::size_t(d) * lattice_.stride + c]; }
 
  private:
   /// Even step: every cell's populations are its own slots, contiguous across cells: one vector loop.
   void local_sweep() {
-    const std::size_t n = lattice_.cells;
+    const std::size_t n = lattice_.cells, stride = lattice_.stride;
     const auto blocks = std::int64_t((n + kBlock - 1) / kBlock);
     Real* f = f_;
     const Collision<Real>& collide = collision_;
@@ -377,10 +441,10 @@ class AaLattice {
       for (std::size_t c = begin; c < end; ++c) {
         Real in[kQ], out[kQ];
 #pragma GCC unroll 19
-        for (int d = 0; d < kQ; ++d) in[d] = f[std::size_t(d) * n + c];
+        for (int d = 0; d < kQ; ++d) in[d] = f[std::size_t(d) * stride + c];
         collide(in, out);
 #pragma GCC unroll 19
-        for (int d = 0; d < kQ; ++d) f[std::size_t(opposite(d)) * n + c] = out[d];
+        for (int d = 0; d < kQ; ++d) f[std::size_t(opposite(d)) * stride + c] = out[d];
       }
     }
   }
@@ -395,10 +459,10 @@ class AaLattice {
 #pragma omp parallel for schedule(static)
     for (std::int64_t b = 0; b < blocks; ++b) {
       const std::size_t begin = std::size_t(b) * kBlock, end = std::min(n, begin + kBlock), m = end - begin;
-      alignas(64) Real buffer[kQ][kBlock];
+      alignas(64) Buffer buffer;
 #pragma omp simd
       for (std::size_t i = 0; i < m; ++i) buffer[0][i] = f[begin + i];
-      exchange_block<true>(begin, m, [&](const Real* slots, unsigned lanes, int d, std::size_t i) { copy_lanes(slots, lanes, &buffer[opposite(d)][i]); });
+      gather(begin, m, buffer);
 #pragma omp simd
       for (std::size_t i = 0; i < m; ++i) {
         Real in[kQ], out[kQ];
@@ -410,63 +474,77 @@ class AaLattice {
       }
 #pragma omp simd
       for (std::size_t i = 0; i < m; ++i) f[begin + i] = buffer[0][i];
-      exchange_block<false>(begin, m, [&](Real* slots, unsigned lanes, int d, std::size_t i) { copy_lanes(&buffer[d][i], lanes, slots); });
+      scatter(begin, m, buffer);
     }
   }
 
-  /// Calls copy(slots, lanes, d, i) for the exchange slots of the block's cells begin .. begin + m - 1 along
-  /// every direction d = 1..18: the lanes (bits) of `slots` (where lane 0's would be) belong to the cells from
-  /// the block's i-th on. With kLaneGroups a group's own slots, its runs and its extra runs (and, with kPrefetch,
-  /// the prefetches kPrefetchGroups ahead); else cell by cell.
-  template <bool kPrefetch, class Copy>
-  void exchange_block(std::size_t begin, std::size_t m, const Copy& copy) {
-    const std::size_t n = lattice_.cells;
-    if (!kLaneGroups) {
-      const std::uint32_t* slot = lattice_.slot.data() + begin * (kQ - 1);
-      for (std::size_t i = 0; i < m; ++i, slot += kQ - 1)
-#pragma GCC unroll 18
-        for (int d = 1; d < kQ; ++d) copy(f_ + slot[d - 1], 1u, d, i);
-      return;
-    }
-    Real* storage = storage_.data();
+  using Buffer = Real[kQ][kBlock];
+
+  /// Into buffer[opposite(d)][i], for every direction d = 1..18, what the block's cell begin + i receives along
+  /// opposite(d): the content of its exchange slot along d. With kLaneGroups a group's 16 values are merged in
+  /// one register from its own slots and its runs by masked loads (each lane has one source) and stored once,
+  /// then its extra runs; the lines of the group kPrefetchGroups ahead are asked for.
+  void gather(std::size_t begin, std::size_t m, Buffer& buffer) const {
+#ifdef __AVX512F__
+    const std::size_t n = lattice_.cells, stride = lattice_.stride;
+    const Real* storage = storage_.data();
     for (std::size_t i = 0; i < m; i += kLanes) {
       const std::size_t c0 = begin + i;
       const LaneGroup& group = lattice_.groups[c0 / kLanes];
-      if (kPrefetch && c0 + kPrefetchGroups * kLanes < n) {
+      if (c0 + kPrefetchGroups * kLanes < n) {
         const LaneGroup& ahead = lattice_.groups[c0 / kLanes + kPrefetchGroups];
 #pragma GCC unroll 18
         for (int d = 1; d < kQ; ++d) {
           __builtin_prefetch(storage + ahead.base[d - 1][0]);
-          __builtin_prefetch(f_ + std::size_t(opposite(d)) * n + c0 + kPrefetchGroups * kLanes);
+          __builtin_prefetch(f_ + std::size_t(opposite(d)) * stride + c0 + kPrefetchGroups * kLanes);
         }
       }
 #pragma GCC unroll 18
       for (int d = 1; d < kQ; ++d) {
-        copy(f_ + std::size_t(opposite(d)) * n + c0, unsigned(group.own[d - 1]), d, i);
+        Lanes<Real> values = Lanes<Real>::load(group.own[d - 1], f_ + std::size_t(opposite(d)) * stride + c0);
 #pragma GCC unroll 3
-        for (std::size_t r = 0; r < kRuns; ++r) copy(storage + group.base[d - 1][r], unsigned(group.lanes[d - 1][r]), d, i);
+        for (std::size_t r = 0; r < kRuns; ++r) values.merge(group.lanes[d - 1][r], storage + group.base[d - 1][r]);
+        values.store(&buffer[opposite(d)][i]);
       }
       for (std::size_t r = group.first_extra; r < group.first_extra + group.extra_runs; ++r) {
         const ExtraRun& run = lattice_.extra[r];
-        copy(storage + run.base, unsigned(run.lanes), int(run.direction), i);
+        Lanes<Real>::load(run.lanes, storage + run.base).store(run.lanes, &buffer[opposite(run.direction)][i]);
       }
     }
+#else
+    const std::uint32_t* slot = lattice_.slot.data() + begin * (kQ - 1);
+    for (std::size_t i = 0; i < m; ++i, slot += kQ - 1)
+#pragma GCC unroll 18
+      for (int d = 1; d < kQ; ++d) buffer[opposite(d)][i] = f_[slot[d - 1]];
+#endif
   }
 
-  /// The values of the given lanes (bits) from `from` into `to`, the others untouched: masked vector loads and
-  /// stores with kLaneGroups (a mask with no lane touches no memory), else one value (lanes = 1).
-  static void copy_lanes(const Real* from, unsigned lanes, Real* to) {
+  /// The collided buffer[d][i] back into the exchange slots along d of the block's cells: the reverse of gather,
+  /// a group's direction loaded once and stored by masked stores into its own slots and runs.
+  void scatter(std::size_t begin, std::size_t m, const Buffer& buffer) {
 #ifdef __AVX512F__
-    if constexpr (std::is_same_v<Real, float>) {
-      _mm512_mask_storeu_ps(to, __mmask16(lanes), _mm512_maskz_loadu_ps(__mmask16(lanes), from));
-    } else {
-      static_assert(kLanes == 16, "two vectors of 8 doubles");
-      _mm512_mask_storeu_pd(to, __mmask8(lanes), _mm512_maskz_loadu_pd(__mmask8(lanes), from));
-      _mm512_mask_storeu_pd(to + 8, __mmask8(lanes >> 8), _mm512_maskz_loadu_pd(__mmask8(lanes >> 8), from + 8));
+    const std::size_t stride = lattice_.stride;
+    Real* storage = storage_.data();
+    for (std::size_t i = 0; i < m; i += kLanes) {
+      const std::size_t c0 = begin + i;
+      const LaneGroup& group = lattice_.groups[c0 / kLanes];
+#pragma GCC unroll 18
+      for (int d = 1; d < kQ; ++d) {
+        const Lanes<Real> values = Lanes<Real>::load(&buffer[d][i]);
+        values.store(group.own[d - 1], f_ + std::size_t(opposite(d)) * stride + c0);
+#pragma GCC unroll 3
+        for (std::size_t r = 0; r < kRuns; ++r) values.store(group.lanes[d - 1][r], storage + group.base[d - 1][r]);
+      }
+      for (std::size_t r = group.first_extra; r < group.first_extra + group.extra_runs; ++r) {
+        const ExtraRun& run = lattice_.extra[r];
+        Lanes<Real>::load(&buffer[run.direction][i]).store(run.lanes, storage + run.base);
+      }
     }
 #else
-    (void)lanes;
-    *to = *from;
+    const std::uint32_t* slot = lattice_.slot.data() + begin * (kQ - 1);
+    for (std::size_t i = 0; i < m; ++i, slot += kQ - 1)
+#pragma GCC unroll 18
+      for (int d = 1; d < kQ; ++d) f_[slot[d - 1]] = buffer[d][i];
 #endif
   }
 
@@ -497,7 +575,7 @@ class AaLattice {
   const WallLinks& walls_;
   /// kLanes values before the populations (PoreLattice) and after them: every masked access's 16 lanes lie in it,
   /// those it does not touch included (a checker need not know the mask).
-  std::vector<Real> storage_;
+  std::vector<Real, CacheLineAllocator<Real>> storage_;
   Real* f_;
 };
 
