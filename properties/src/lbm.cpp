@@ -104,10 +104,11 @@ using LaneMask = std::uint16_t;
 /// the 72 bytes of slots per cell that access reads): the odd step 1.6x faster on the 100^3 Berea. The gather
 /// merges a direction's runs in one register (a masked load each, one store to the block's buffer), the scatter
 /// loads it once (a masked store each): 1.14x faster on the 200^3 Berea than a masked load and store per run
-/// between memory and the buffer (the stores were the odd step's bound). Every direction has room for kRuns runs (an unused one has no lanes) so the loop has no branch
-/// to mispredict: a branch per run made the whole run 1.3x slower, two runs instead of three 1.04x, four 1.16x.
-/// There 97 % of the pairs of group and direction have at most three runs; a direction's further ones are the
-/// group's `extra_runs` (PoreLattice::extra from `first_extra`).
+/// between memory and the buffer (the stores were the odd step's bound). Every direction has room for kRuns
+/// runs (an unused one has no lanes) so the loop has no branch to mispredict: a branch per run made the whole
+/// run 1.3x slower, two runs instead of three 1.04x, four 1.16x. There 97 % of the pairs of group and direction
+/// have at most three runs; a direction's further ones are the group's `extra_runs` (PoreLattice::extra from
+/// `first_extra`).
 struct LaneGroup {
   std::uint32_t base[kQ - 1][kRuns] = {};
   LaneMask lanes[kQ - 1][kRuns] = {};
@@ -124,8 +125,8 @@ struct ExtraRun {
 /// The distance between two directions' populations, in cells: the cells rounded up to whole 4 kB of floats plus
 /// 192 B, so that the same cell's 19 populations fall in 19 different sets of a 4 kB-span L1 (18 x 192 B < 4 kB)
 /// and the odd step's ~40 streams do not evict each other. Measured on the 200^3 Berea, one core, aligned: 1.15x
-/// the MFLUPS of the cells unpadded (whose offsets fall where they may) and 1.08-1.11x than a whole number of 4 kB; any
-/// 64-448 B beyond it alike. (2 MB pages on top were 1.1x slower.)
+/// the MFLUPS of the cells unpadded (whose offsets fall where they may), 1.08-1.11x that of a whole number of
+/// 4 kB apart; 64-448 B beyond it all alike. (2 MB pages on top were 1.1x slower.)
 constexpr std::size_t kStridePadding = 48;
 std::size_t padded_stride(std::size_t cells) { return (cells + 1023) / 1024 * 1024 + kStridePadding; }
 
@@ -173,7 +174,8 @@ PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) 
     }
   const std::size_t n = lattice.cells;
   lattice.stride = padded_stride(n);
-  constexpr std::size_t most = (4294967296ull - 2 * kLanes) / kQ - 1024 - kStridePadding;  // a run's base, up to kQ stride + kLanes, is 32 bits
+  // A run's base, up to kQ stride + kLanes, is 32 bits.
+  constexpr std::size_t most = (4294967296ull - 2 * kLanes) / kQ - 1024 - kStridePadding;
   if (n > most) throw InputError(fmt::format("lbm: the pore space has {} cells, more than the solver addresses ({})", n, most));
   lattice.groups.resize(kLaneGroups ? (n + kLanes - 1) / kLanes : 0);
   lattice.slot.resize(kLaneGroups ? 0 : (kQ - 1) * n);
@@ -195,7 +197,8 @@ PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) 
         const auto bit = LaneMask(1u << lane);
         if (!kLaneGroups)
           lattice.slot[c * (kQ - 1) + std::size_t(d - 1)] =
-              std::uint32_t(neighbour >= 0 ? std::size_t(d) * lattice.stride + std::size_t(neighbour) : std::size_t(opposite(d)) * lattice.stride + c);
+              std::uint32_t(neighbour >= 0 ? std::size_t(d) * lattice.stride + std::size_t(neighbour)
+                                           : std::size_t(opposite(d)) * lattice.stride + c);
         if (neighbour < 0) {  // bounce-back: the own slot
           group.own[d - 1] = LaneMask(group.own[d - 1] | bit);
           continue;
