@@ -127,8 +127,10 @@ struct ExtraRun {
 /// and the odd step's ~40 streams do not evict each other. Measured on the 200^3 Berea, one core, aligned: 1.15x
 /// the MFLUPS of the cells unpadded (whose offsets fall where they may), 1.08-1.11x that of a whole number of
 /// 4 kB apart; 64-448 B beyond it all alike. (2 MB pages on top were 1.1x slower.)
-constexpr std::size_t kStridePadding = 48;
-std::size_t padded_stride(std::size_t cells) { return (cells + 1023) / 1024 * 1024 + kStridePadding; }
+constexpr std::size_t kStrideRounding = 1024, kStridePadding = 48;
+std::size_t padded_stride(std::size_t cells) {
+  return (cells + kStrideRounding - 1) / kStrideRounding * kStrideRounding + kStridePadding;
+}
 
 /// The percolating pore space as a list of cells (image order, x fastest) and, for the in-place AA pattern
 /// (Bailey et al. 2009; the sparse list-aa kernel of Wittmann et al.), where each cell exchanges its population
@@ -175,7 +177,7 @@ PoreLattice pore_lattice(const meshing::VoxelImage& image, bool periodic_sides) 
   const std::size_t n = lattice.cells;
   lattice.stride = padded_stride(n);
   // A run's base, up to kQ stride + kLanes, is 32 bits.
-  constexpr std::size_t most = (4294967296ull - 2 * kLanes) / kQ - 1024 - kStridePadding;
+  constexpr std::size_t most = (4294967296ull - 2 * kLanes) / kQ - kStrideRounding - kStridePadding;
   if (n > most) throw InputError(fmt::format("lbm: the pore space has {} cells, more than the solver addresses ({})", n, most));
   lattice.groups.resize(kLaneGroups ? (n + kLanes - 1) / kLanes : 0);
   lattice.slot.resize(kLaneGroups ? 0 : (kQ - 1) * n);
@@ -452,6 +454,8 @@ class AaLattice {
     }
   }
 
+  using Buffer = Real[kQ][kBlock];
+
   /// Odd step: the populations are the neighbours' slots. Gathered into a block buffer, collided there in one
   /// vector loop, scattered back.
   void exchange_sweep() {
@@ -480,8 +484,6 @@ class AaLattice {
       scatter(begin, m, buffer);
     }
   }
-
-  using Buffer = Real[kQ][kBlock];
 
   /// Into buffer[opposite(d)][i], for every direction d = 1..18, what the block's cell begin + i receives along
   /// opposite(d): the content of its exchange slot along d. With kLaneGroups a group's 16 values are merged in
