@@ -118,16 +118,32 @@ Assignment parse_assignment(const std::string& text) {
   return a;
 }
 
-std::vector<CasePoint> read_case_points(const CaseDocument& document) {
+std::vector<CasePoint> read_case_points(const CaseDocument& document, const std::optional<std::array<double, 3>>& box) {
   std::vector<CasePoint> points;
   const toml::table* table = document.table("points");
   if (!table) return points;
   try {
     TableReader r(*table, "points");
+    const std::string units = r.string("units", "voxels");
+    if (units != "voxels" && units != "box_fraction")
+      throw InputError(fmt::format("points.units = \"{}\": use \"voxels\" or \"box_fraction\"", units));
+    const bool fractions = units == "box_fraction";
+    if (fractions && !box)
+      throw InputError(
+          "points.units = \"box_fraction\" needs the image box ([geometry] dims, crop or size, read by validate): give the points in voxels");
     for (const std::string& id : r.keys()) {
+      if (id == "units") continue;
       const std::vector<double> xyz = r.numbers(id);
       if (xyz.size() != 3) throw InputError(fmt::format("points.{} needs three coordinates [x, y, z]", id));
-      points.push_back({id, {xyz[0], xyz[1], xyz[2]}});
+      CasePoint p{id, {xyz[0], xyz[1], xyz[2]}};
+      if (fractions)
+        for (int a = 0; a < 3; ++a) {
+          if (xyz[a] < 0 || xyz[a] > 1)
+            throw InputError(fmt::format("points.{} = [{}, {}, {}]: box fractions lie from 0 to 1 (points.units = \"box_fraction\")", id,
+                                         xyz[0], xyz[1], xyz[2]));
+          p.xyz[a] = xyz[a] * (*box)[a];
+        }
+      points.push_back(p);
     }
   } catch (const InputError& e) {
     throw InputError(fmt::format("{}: {}", document.path(), e.what()));

@@ -235,6 +235,17 @@ TEST(Validate, NoVerdictStandsOnAnUnconvergedReference) {
   const auto refined = demfem::read_json((dir / "reachable" / "summary.json").string())["fem"]["discretisation_error"];
   ASSERT_EQ(refined["levels"].size(), 3u) << reachable.output;  // one refinement at x0.64
   EXPECT_NEAR(refined["levels"][2]["mesh_scale"].get<double>(), 0.64, 1e-12);
+  EXPECT_NEAR(refined["reference_mesh_scale"].get<double>(), 0.64, 1e-12) << refined.dump();
+  EXPECT_EQ(refined["reference_dofs"], refined["levels"][2]["dofs"]);
+
+  // A tenth of 5.2 fine: two steps of 0.8 away (0.64^2 fine = 0.41 fine); the mesh two steps finer is solved,
+  // not the one between.
+  const Result two_steps = run(file + " --out " + (dir / "two_steps").string() + check + " --set reference_check.max_refinements=2" +
+                               " --set tolerances.rel_rms_uz=" + std::to_string(5.2 * fine));
+  const auto jumped = demfem::read_json((dir / "two_steps" / "summary.json").string())["fem"]["discretisation_error"];
+  ASSERT_GE(jumped["levels"].size(), 3u) << two_steps.output;
+  EXPECT_NEAR(jumped["levels"][2]["mesh_scale"].get<double>(), 0.512, 1e-12) << jumped.dump();
+  EXPECT_EQ(jumped["levels"].size(), 3u) << jumped.dump();  // the budget ends at 0.8 x 0.64
 
   const double limit = 10 * 0.5 * (coarse + fine);  // a tenth of it lies between the two
   const Result adopted = run(file + " --out " + (dir / "adopted").string() + check +
@@ -507,7 +518,7 @@ TEST(Validate, CropsReportTheDistributionOverSeededCubesOfTheImage) {
     const auto summary = demfem::read_json((crop_dir / "summary.json").string());
     EXPECT_EQ(summary["case"], "pang_1_29_" + run["crop"].get<std::string>());
     EXPECT_EQ(summary["metrics"]["rel_rms_uz"], run["rel_rms_uz"]);
-    values.push_back(run["rel_rms_uz"].get<double>());
+    if (run["status"] != 4) values.push_back(run["rel_rms_uz"].get<double>());  // a crop not judged is listed apart
     // The crop and the points the crop's run was given: the origin in crops.json, P1 = 75 of 100 -> 36 of 48.
     const auto overrides = demfem::read_json((crop_dir / "run.json").string())["overrides"];
     const std::string crop = "geometry.crop=[" + std::to_string(run["origin"][0].get<int>()) + "," +
@@ -516,10 +527,15 @@ TEST(Validate, CropsReportTheDistributionOverSeededCubesOfTheImage) {
     EXPECT_NE(std::find(overrides.begin(), overrides.end(), crop), overrides.end()) << overrides.dump();
     EXPECT_NE(std::find(overrides.begin(), overrides.end(), "points.P1=[36,36,36]"), overrides.end()) << overrides.dump();
   }
-  EXPECT_EQ(crops["section_pre_contact_rel_rms_uz"]["crops"], 2);
+  ASSERT_FALSE(values.empty()) << r.output;  // the quick crops' references converge (x1.5 check)
+  EXPECT_EQ(crops["section_pre_contact_rel_rms_uz"]["crops"].get<std::size_t>(), values.size());
   const auto& d = crops["rel_rms_uz"];
-  EXPECT_EQ(d["max"].get<double>(), std::max(values[0], values[1]));
-  EXPECT_EQ(d["median"].get<double>(), std::min(values[0], values[1]));  // nearest rank of two
+  EXPECT_EQ(d["crops"].get<std::size_t>() + d["not_judged"].size(), 2u);
+  ASSERT_EQ(d["crops"].get<std::size_t>(), values.size());
+  if (values.size() == 2) {
+    EXPECT_EQ(d["max"].get<double>(), std::max(values[0], values[1]));
+    EXPECT_EQ(d["median"].get<double>(), std::min(values[0], values[1]));  // nearest rank of two
+  }
   std::ifstream csv(dir / "crops.csv");
   std::string line;
   std::getline(csv, line);

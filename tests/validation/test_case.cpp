@@ -93,7 +93,7 @@ TEST(Case, PaperPointsLieInTheSolidOfTheLattices) {
   }
 }
 
-TEST(Case, PointInPoreMovesToTheNearestSolidVoxel) {
+TEST(Case, PointInPoreMovesToTheNearestSolidVoxelWhereNoneIsDeeper) {
   meshing::VoxelImage image = meshing::make_image({5, 5, 5});
   image.data[image.index(4, 2, 2)] = 1;
   image.data[image.index(0, 0, 0)] = 1;
@@ -104,6 +104,47 @@ TEST(Case, PointInPoreMovesToTheNearestSolidVoxel) {
   EXPECT_EQ(resolved[0].requested, (std::array<double, 3>{3.2, 2.5, 2.5}));
   EXPECT_FALSE(resolved[1].moved);
   EXPECT_THROW(resolve_points({{"C", {6, 0, 0}}}, image), InputError);
+}
+
+TEST(Case, PointInPoreMovesIntoTheSolidNotOntoItsSurface) {
+  // A block of solid voxels 2..9 in a 12^3 box of pore: from (1.5, 6.5, 6.5) the nearest solid voxel is the
+  // surface voxel at x = 2.5; the point goes to x = 3.5, the nearest two voxels from the pore.
+  meshing::VoxelImage image = meshing::make_image({12, 12, 12});
+  for (int k = 2; k < 10; ++k)
+    for (int j = 2; j < 10; ++j)
+      for (int i = 2; i < 10; ++i) image.data[image.index(i, j, k)] = 1;
+  const auto resolved = resolve_points({{"A", {1.5, 6.5, 6.5}}, {"B", {2.5, 6.5, 6.5}}}, image);
+  ASSERT_TRUE(resolved[0].moved);
+  EXPECT_EQ(resolved[0].point.xyz, (std::array<double, 3>{3.5, 6.5, 6.5}));
+  EXPECT_DOUBLE_EQ(resolved[0].moved_by, 2.0);
+  EXPECT_DOUBLE_EQ(resolved[0].depth, 2.0);
+  EXPECT_FALSE(resolved[1].moved);  // a point the user put in the solid stays, on the surface or not
+}
+
+TEST(Case, PointsAsBoxFractionsFollowTheBoxAndAreChecked) {
+  // The same case on a 20^3 lattice and on a 40^3 one keeps its points at the same place of the box.
+  const std::string points = "[points]\nunits = \"box_fraction\"\nP1 = [0.75, 0.5, 0.25]\n";
+  for (const int size : {20, 40}) {
+    const Case c = load_case(write_case("fractions.toml", "[geometry]\nsource = \"generator\"\nlattice = \"bcc\"\nsize = " +
+                                                              std::to_string(size) + "\n" + points));
+    ASSERT_EQ(c.points.size(), 1u);
+    EXPECT_EQ(c.points[0].id, "P1");
+    EXPECT_EQ(c.points[0].xyz, (std::array<double, 3>{0.75 * size, 0.5 * size, 0.25 * size}));
+  }
+  const Case voxels = load_case(write_case("voxels.toml", std::string(kMinimal) + "[points]\nunits = \"voxels\"\nP1 = [15, 10, 5]\n"));
+  EXPECT_EQ(voxels.points[0].xyz, (std::array<double, 3>{15, 10, 5}));
+  const std::string error = error_of(std::string(kMinimal) + "[points]\nunits = \"box_fraction\"\nP1 = [0.5, 1.5, 0.5]\n");
+  EXPECT_NE(error.find("box fractions lie from 0 to 1"), std::string::npos) << error;
+  ASSERT_NE(error.find("bad.toml: "), std::string::npos) << error;  // the file named once
+  EXPECT_EQ(error.find("bad.toml", error.find("bad.toml") + 1), std::string::npos) << error;
+  EXPECT_NE(error_of(std::string(kMinimal) + "[points]\nunits = \"mm\"\nP1 = [1, 1, 1]\n").find("\"voxels\" or \"box_fraction\""),
+            std::string::npos);
+  // A headered image's box is not in the case file: the fractions cannot be resolved when the case is read.
+  write_case("tiny.raw", std::string(64, '\1'));
+  const std::string header = write_case("tiny.mhd", "NDims = 3\nDimSize = 4 4 4\nElementType = MET_UCHAR\nElementDataFile = tiny.raw\n");
+  const std::string headered = error_of("[geometry]\nsource = \"file\"\npath = \"" + header +
+                                        "\"\n[points]\nunits = \"box_fraction\"\nP1 = [0.5, 0.5, 0.5]\n");
+  EXPECT_NE(headered.find("needs the image box"), std::string::npos) << headered;
 }
 
 TEST(Case, BadCaseFilesNameTheProblem) {

@@ -84,10 +84,17 @@ std::string diagnosis(const nlohmann::json& s) {
 /// such as /metrics/rel_rms_uz) over the crops that ran and have it.
 nlohmann::json distribution(const std::vector<CropRun>& runs, const std::string& figure, double limit) {
   const nlohmann::json::json_pointer at(figure);
+  // Over the judged crops: a crop whose reference did not converge has no verdict, so its figure (against that
+  // reference) is listed apart, not mixed into the distribution.
   std::vector<double> values;
+  std::vector<std::string> not_judged;
   const CropRun* worst = nullptr;
   for (const CropRun& r : runs) {
     if (r.summary.is_null() || !r.summary.contains(at)) continue;
+    if (r.status == kExitNotJudged) {
+      not_judged.push_back(r.id);
+      continue;
+    }
     const double v = r.summary[at].get<double>();
     values.push_back(v);
     if (!worst || v > worst->summary[at].get<double>()) worst = &r;
@@ -98,7 +105,8 @@ nlohmann::json distribution(const std::vector<CropRun>& runs, const std::string&
                       {"p90", nearest_rank_quantile(values, 0.9)},
                       {"max", nearest_rank_quantile(values, 1.0)},
                       {"worst", worst->id},
-                      {"worst_diagnosis", diagnosis(worst->summary)}};
+                      {"worst_diagnosis", diagnosis(worst->summary)},
+                      {"not_judged", not_judged}};
   if (limit > 0) {
     j["limit"] = limit;
     j["fraction_within"] = double(std::count_if(values.begin(), values.end(), [&](double v) { return v <= limit; })) / double(values.size());
@@ -165,7 +173,8 @@ int validate_crops(const ValidateOptions& options) {
     crop.overrides.push_back(fmt::format("geometry.crop=[{},{},{},{},{},{}]", run.origin[0], run.origin[1], run.origin[2], spec.size,
                                          spec.size, spec.size));
     if (!spec.frames) crop.overrides.push_back("fem.vtu=false");
-    // The case's points keep their fractional place in the box.
+    // The case's points keep their fractional place in the box, given in the crop's voxels.
+    crop.overrides.push_back("points.units=\"voxels\"");
     for (const ControlPoint& p : c.points)
       crop.overrides.push_back(fmt::format("points.{}=[{},{},{}]", p.id, p.xyz[0] / dims[0] * spec.size, p.xyz[1] / dims[1] * spec.size,
                                            p.xyz[2] / dims[2] * spec.size));

@@ -155,8 +155,9 @@ Sample prepare_sample(const Case& c) {
   sample.section_points = section_samples(sample.solid, c.section);
   for (const ResolvedPoint& p : sample.control_points)
     if (p.moved)
-      std::cout << fmt::format("note: point {} ({}, {}, {}) lies in pore; moved {:.2f} voxels to the nearest solid voxel\n", p.point.id,
-                               p.requested[0], p.requested[1], p.requested[2], p.moved_by);
+      std::cout << fmt::format("note: point {} ({}, {}, {}) lies in pore; moved {:.2f} voxels into the solid (to a voxel {:.3g} from the "
+                               "pore; the nearest at least {} from it where one is)\n",
+                               p.point.id, p.requested[0], p.requested[1], p.requested[2], p.moved_by, p.depth, kPointDepth);
   return sample;
 }
 
@@ -433,6 +434,62 @@ PairError pair_error(const PointDisplacements& coarse, const PointDisplacements&
   return e;
 }
 
+std::pair<std::size_t, std::size_t> finest_pair(const std::vector<LevelSize>& levels) {
+  std::vector<std::size_t> order(levels.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return levels[a].mesh_scale < levels[b].mesh_scale; });
+  return {order[0], order[1]};
+}
+
+ReferenceStep next_reference_step(const std::vector<LevelSize>& levels, const PairError& error, double limit, const ReferenceCheck& rc,
+                                  int refinements) {
+  const auto [fine, coarse] = finest_pair(levels);
+  ReferenceStep step;
+  // The case's mesh when it is good enough (its ParaView frames then show the reference), else the finest.
+  // The case's mesh has an estimate only while it is one of the two finest: once a refinement ran, its
+  // estimate is the first pair's, which was above the limit.
+  if (coarse == 0 || fine == 0) {
+    const bool case_mesh_is_coarse = coarse == 0;
+    step.reference_rel_rms_uz = case_mesh_is_coarse ? error.coarse_rel_rms_uz : error.fine_rel_rms_uz;
+    step.reference_max_abs_uz = case_mesh_is_coarse ? error.coarse_max_abs_uz : error.fine_max_abs_uz;
+    if (limit < 0 || step.reference_rel_rms_uz <= limit) return step;
+  }
+  step.reference = fine;
+  step.reference_rel_rms_uz = error.fine_rel_rms_uz;
+  step.reference_max_abs_uz = error.fine_max_abs_uz;
+  if (error.fine_rel_rms_uz <= limit) return step;
+  // The next meshes' sizes from how the DoFs grew between the two finest, not factor^-3: the mesh sizes are
+  // bounds, and where the surface sets them the count grows more slowly (a Berea crop: 1.5x from x1 to
+  // x0.67 and 1.9x from x0.67 to x0.45, where factor^-3 predicts 3.3x).
+  const double factor = std::min(rc.mesh_scale, 1.0 / rc.mesh_scale);
+  const LevelSize &f = levels[fine], &g = levels[coarse];
+  const double growth = std::max(1.0, std::pow(f.dofs / g.dofs, std::log(factor) / std::log(f.mesh_scale / g.mesh_scale)));
+  // How many more steps of the factor the budget allows, and how many the estimate needs (each divides it by
+  // factor^-order). The mesh solved is the one the estimate needs, not every step to it: the meshes between
+  // would only be solved to be passed (Richardson holds for any ratio, and a wider pair is less sensitive to
+  // the mesh-to-mesh scatter of unstructured meshes). Refinements that cannot end converged are not run.
+  int affordable = 0;
+  double dofs = f.dofs;
+  while (affordable < rc.max_refinements - refinements && dofs * growth <= rc.max_dofs) dofs *= growth, ++affordable;
+  int needed = 1;
+  while (needed < affordable && error.fine_rel_rms_uz * std::pow(factor, rc.order * needed) > limit) ++needed;
+  const double reachable = error.fine_rel_rms_uz * std::pow(factor, rc.order * affordable);
+  if (refinements >= rc.max_refinements) {
+    step.stopped_by = fmt::format("max_refinements = {} reached", rc.max_refinements);
+  } else if (affordable == 0) {
+    step.stopped_by = fmt::format("the next mesh (sizes x{:.3g}) would need about {:.3g} DoFs, above max_dofs = {:.3g}",
+                                  f.mesh_scale * factor, f.dofs * growth, rc.max_dofs);
+  } else if (reachable > limit) {
+    step.stopped_by = fmt::format("{} more mesh{} within the budget (to about {:.3g} DoFs) would leave an estimated {:.3g}, above "
+                                  "the limit",
+                                  affordable, affordable == 1 ? "" : "es", dofs, reachable);
+  } else {
+    step.refine_steps = needed;
+    step.refine_to = f.mesh_scale * std::pow(factor, needed);
+  }
+  return step;
+}
+
 ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemModelRun first) {
   const ReferenceCheck& rc = c.reference_check;
   ReferenceSearch search;
@@ -441,7 +498,6 @@ ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemMode
   search.checked = true;
   search.limit = c.tolerances.rel_rms_uz >= 0 ? 0.1 * c.tolerances.rel_rms_uz : -1.0;
   const bool root = fem::MpiSession::rank() == 0;
-  const double factor = std::min(rc.mesh_scale, 1.0 / rc.mesh_scale);
   const auto solve = [&](double scale) {
     if (root) std::cout << fmt::format("reference check: the FEM again with mesh sizes x{:.4g}\n", scale);
     search.levels.push_back(
@@ -450,54 +506,23 @@ ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemMode
   };
   const auto displacements = [&](std::size_t level) { return control_point_displacements(c, sample, search.levels[level].fem.u); };
   solve(rc.mesh_scale);
-  for (int refinements = 0;; ++refinements) {
-    // The two finest solves so far.
-    std::vector<std::size_t> order(search.levels.size());
-    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return search.levels[a].mesh_scale < search.levels[b].mesh_scale; });
-    const std::size_t fine = order[0], coarse = order[1];
+  for (int refinements = 0;;) {
+    std::vector<LevelSize> sizes;
+    for (const ReferenceLevel& l : search.levels) sizes.push_back({l.mesh_scale, double(l.fem.result.dofs)});
+    const auto [fine, coarse] = finest_pair(sizes);
     search.error = pair_error(displacements(coarse), displacements(fine), search.levels[fine].mesh_scale / search.levels[coarse].mesh_scale,
                               rc.order);
-    // The case's mesh when it is good enough (its ParaView frames then show the reference), else the finest.
-    const bool case_mesh_is_coarse = coarse == 0;
-    const double case_mesh_error = case_mesh_is_coarse ? search.error.coarse_rel_rms_uz : search.error.fine_rel_rms_uz;
-    if (search.limit < 0 || case_mesh_error <= search.limit) {
-      search.reference = 0;
-      search.reference_rel_rms_uz = case_mesh_error;
-      search.reference_max_abs_uz = case_mesh_is_coarse ? search.error.coarse_max_abs_uz : search.error.fine_max_abs_uz;
-      return search;
-    }
-    search.reference = fine;
-    search.reference_rel_rms_uz = search.error.fine_rel_rms_uz;
-    search.reference_max_abs_uz = search.error.fine_max_abs_uz;
-    if (search.error.fine_rel_rms_uz <= search.limit) return search;
-    const double next = search.levels[fine].mesh_scale * factor;
-    // The next meshes' sizes from how the DoFs grew between the two finest, not factor^-3: the mesh sizes are
-    // bounds, and where the surface sets them the count grows more slowly (a Berea crop: 1.5x from x1 to
-    // x0.67 and 1.9x from x0.67 to x0.45, where factor^-3 predicts 3.3x).
-    const ReferenceLevel &f = search.levels[fine], &g = search.levels[coarse];
-    const double growth = std::max(1.0, std::pow(double(f.fem.result.dofs) / double(g.fem.result.dofs),
-                                                 std::log(factor) / std::log(f.mesh_scale / g.mesh_scale)));
-    // How many more meshes the budget allows, and the error the last of them can be expected to reach
-    // (each refinement divides it by factor^-order): refinements that cannot end converged are not run.
-    int affordable = 0;
-    double dofs = double(f.fem.result.dofs);
-    while (affordable < rc.max_refinements - refinements && dofs * growth <= rc.max_dofs) dofs *= growth, ++affordable;
-    const double reachable = search.error.fine_rel_rms_uz * std::pow(factor, rc.order * affordable);
-    if (refinements >= rc.max_refinements) {
-      search.stopped_by = fmt::format("max_refinements = {} reached", rc.max_refinements);
-    } else if (affordable == 0) {
-      search.stopped_by = fmt::format("the next mesh (sizes x{:.3g}) would need about {:.3g} DoFs, above max_dofs = {:.3g}", next,
-                                      double(f.fem.result.dofs) * growth, rc.max_dofs);
-    } else if (reachable > search.limit) {
-      search.stopped_by = fmt::format("{} more mesh{} within the budget (to about {:.3g} DoFs) would leave an estimated {:.3g}, above "
-                                      "the limit",
-                                      affordable, affordable == 1 ? "" : "es", dofs, reachable);
-    } else {
-      solve(next);
+    const ReferenceStep step = next_reference_step(sizes, search.error, search.limit, rc, refinements);
+    search.reference = step.reference;
+    search.reference_rel_rms_uz = step.reference_rel_rms_uz;
+    search.reference_max_abs_uz = step.reference_max_abs_uz;
+    if (step.refine_steps > 0) {
+      solve(step.refine_to);
+      refinements += step.refine_steps;
       continue;
     }
-    search.converged = false;
+    search.stopped_by = step.stopped_by;
+    search.converged = step.stopped_by.empty();
     return search;
   }
 }

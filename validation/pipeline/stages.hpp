@@ -8,6 +8,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -170,8 +171,8 @@ PairError pair_error(const PointDisplacements& coarse, const PointDisplacements&
 
 /// The FEM reference of a validation (DESIGN.md §6: no verdict against an unconverged reference; issue 13
 /// item 2). levels[0] is the solve on the case's mesh; [reference_check] adds one at mesh_scale, and while the
-/// finer of the two finest is estimated above `limit`, one another min(mesh_scale, 1 / mesh_scale) times finer
-/// (at most max_refinements, none beyond max_dofs). The reference is the case's mesh when that is within the
+/// finer of the two finest is estimated above `limit`, the mesh as many steps of min(mesh_scale, 1 / mesh_scale)
+/// finer as the estimate needs (at most max_refinements steps, none beyond max_dofs; next_reference_step). The reference is the case's mesh when that is within the
 /// limit, else the finest solve that is; `converged` false when none is (the finest is then the reference).
 struct ReferenceSearch {
   std::vector<ReferenceLevel> levels;
@@ -184,6 +185,27 @@ struct ReferenceSearch {
   std::string stopped_by;        // why the search stopped short of the limit, when it did
   const FemModelRun& fem() const { return levels[reference].fem; }
 };
+/// A solve of the reference search as the search's decisions see it.
+struct LevelSize {
+  double mesh_scale = 1;
+  double dofs = 0;
+};
+/// The indices of the finest and the second finest of at least two levels.
+std::pair<std::size_t, std::size_t> finest_pair(const std::vector<LevelSize>& levels);
+
+/// What the search does after a pair is solved: adopt a level (reference, with its estimated error), and
+/// either stop (converged, or `stopped_by` says why not) or solve the mesh refine_steps steps of the factor
+/// below the finest (refine_to). `refinements`: steps already taken.
+struct ReferenceStep {
+  std::size_t reference = 0;
+  double reference_rel_rms_uz = 0, reference_max_abs_uz = 0;
+  int refine_steps = 0;
+  double refine_to = 0;
+  std::string stopped_by;
+};
+ReferenceStep next_reference_step(const std::vector<LevelSize>& levels, const PairError& error, double limit, const ReferenceCheck& rc,
+                                  int refinements);
+
 /// `first` is the solve on the case's mesh (with its ParaView output); later levels evaluate every point of
 /// the sample and search their own self-contact, so that any of them can become the reference. Collective.
 ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemModelRun first);

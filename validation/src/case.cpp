@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "demfem/common/case_table.hpp"
+#include "demfem/meshing/distance_map.hpp"
 #include "demfem/properties/measure.hpp"
 #include "demfem/properties/voxelize.hpp"
 #include "demfem/common/error.hpp"
@@ -303,6 +304,12 @@ SectionSpec read_section(const toml::table* table) {
   return s;
 }
 
+// An error whose message already names the case file.
+class NamedInputError : public InputError {
+ public:
+  using InputError::InputError;
+};
+
 meshing::Dims case_dims(const GeometrySpec& g) {
   if (g.source == GeometrySpec::Source::kGenerator) return {g.size, g.size, g.size};
   if (g.read.crop) return g.read.crop->size;
@@ -316,7 +323,6 @@ Case load_case(const std::string& path) { return load_case(CaseDocument(path)); 
 Case load_case(const CaseDocument& document) {
   const std::string& path = document.path();
   const toml::table& root = document.root();
-  const std::vector<ControlPoint> points = read_case_points(document);  // its errors name the file
   try {
     TableReader r(root, "");
     Case c;
@@ -336,6 +342,14 @@ Case load_case(const CaseDocument& document) {
       c.spheres_auto.enabled = false;
     const meshing::Dims dims = case_dims(c.geometry);
     r.table("points");
+    std::vector<ControlPoint> points;
+    try {
+      const bool box_known = dims[0] > 0 && dims[1] > 0 && dims[2] > 0;
+      points = read_case_points(document, box_known ? std::optional<std::array<double, 3>>({double(dims[0]), double(dims[1]), double(dims[2])})
+                                                    : std::nullopt);
+    } catch (const InputError& e) {
+      throw NamedInputError(e.what());  // read_case_points names the file
+    }
     for (const ControlPoint& p : points) {
       for (int a = 0; a < 3; ++a)
         if (dims[a] > 0 && (p.xyz[a] < 0 || p.xyz[a] > double(dims[a])))
@@ -362,6 +376,8 @@ Case load_case(const CaseDocument& document) {
     for (const char* owned : {"dem", "fem", "mesh", "quick"}) r.table(owned);
     r.reject_unknown();
     return c;
+  } catch (const NamedInputError&) {
+    throw;
   } catch (const InputError& e) {
     throw InputError(fmt::format("{}: {}", path, e.what()));
   }
@@ -383,6 +399,8 @@ meshing::VoxelImage case_image(const Case& c) {
 std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid) {
   if (solid.count_solid() == 0) throw InputError("the solid is empty: no control point can be placed");
   std::vector<ResolvedPoint> out;
+  std::vector<std::uint32_t> depth2;  // squared distance to the pore, computed for the first point in pore
+  std::uint32_t wanted = 0;
   for (const ControlPoint& p : points) {
     ResolvedPoint r;
     r.point = p;
@@ -394,24 +412,37 @@ std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& point
       v[a] = std::min<std::int64_t>(solid.dims[a] - 1, std::int64_t(std::floor(p.xyz[a])));
     }
     if (!solid.solid(v[0], v[1], v[2])) {
-      // Nearest solid voxel centre (ties: smallest linear index), by a scan of the image: a
-      // handful of points per case, so the O(N) search is cheaper than any index.
+      // The nearest solid voxel centre kPointDepth voxels or more from the pore (any solid voxel where none
+      // is that deep; ties: smallest linear index), by a scan of the image: a handful of points per case, so
+      // the O(N) search is cheaper than any index. A surface voxel is no place to measure the solid: its
+      // centre may lie outside the FEM mesh (whose surface is within facet_distance of the voxels' and which
+      // then answers for the nearest vertex, possibly across a thin pore), and it is where the voxel corners
+      // concentrate the strain that neither model resolves.
+      if (depth2.empty()) {
+        depth2 = meshing::squared_distance_map(solid);
+        const std::uint32_t deep = kPointDepth * kPointDepth;
+        wanted = std::any_of(depth2.begin(), depth2.end(), [&](std::uint32_t d) { return d >= deep && d != meshing::kNoVoid; }) ? deep : 1;
+      }
       double best = std::numeric_limits<double>::infinity();
       std::array<double, 3> best_centre{};
+      std::uint32_t best_depth2 = 0;
       for (std::int64_t k = 0; k < solid.nz(); ++k)
         for (std::int64_t j = 0; j < solid.ny(); ++j)
           for (std::int64_t i = 0; i < solid.nx(); ++i) {
-            if (!solid.solid(i, j, k)) continue;
+            const std::uint32_t depth = depth2[solid.index(i, j, k)];
+            if (depth < wanted) continue;
             const double dx = i + 0.5 - p.xyz[0], dy = j + 0.5 - p.xyz[1], dz = k + 0.5 - p.xyz[2];
             const double d2 = dx * dx + dy * dy + dz * dz;
             if (d2 < best) {
               best = d2;
               best_centre = {i + 0.5, j + 0.5, k + 0.5};
+              best_depth2 = depth;
             }
           }
       r.point.xyz = best_centre;
       r.moved = true;
       r.moved_by = std::sqrt(best);
+      r.depth = best_depth2 == meshing::kNoVoid ? std::numeric_limits<double>::infinity() : std::sqrt(double(best_depth2));
     }
     out.push_back(r);
   }

@@ -3,6 +3,8 @@
 // the table it owns from it with a TableReader, which gives typed values, names the key in every error
 // (`dem.density`, `mesh.cell_size`) and refuses the keys nobody read. A validate run parses its resolved case
 // once and hands the same document to the validation, DEM, mesh and FEM readers.
+#include <array>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -73,6 +75,9 @@ struct Assignment {
 Assignment parse_assignment(const std::string& text);
 
 /// The `[points]` table (empty when absent); each entry needs three finite coordinates. Errors name the file.
-std::vector<CasePoint> read_case_points(const CaseDocument& document);
+/// `units = "voxels"` (default) or `"box_fraction"`: coordinates as fractions 0..1 of the image box, so that a
+/// case keeps its points' places on an image of another size (a user's rock, a crop); those need `box`, the
+/// box's edges in voxels (an InputError without it).
+std::vector<CasePoint> read_case_points(const CaseDocument& document, const std::optional<std::array<double, 3>>& box = std::nullopt);
 
 }  // namespace demfem

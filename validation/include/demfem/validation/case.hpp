@@ -64,7 +64,7 @@ struct SectionSpec {
 struct ReferenceCheck {
   double mesh_scale = 1.5;             // > 0 and not 1; 0 = no check
   double order = 2;                    // convergence order assumed for the point displacements (> 0)
-  int max_refinements = 2;             // further meshes, each min(mesh_scale, 1 / mesh_scale) times finer
+  int max_refinements = 2;             // meshes down to min(mesh_scale, 1 / mesh_scale)^max_refinements times the check pair's finer
   double max_dofs = 2e6;               // no refinement whose mesh would exceed this many DoFs (estimated)
 };
 
@@ -171,11 +171,15 @@ meshing::VoxelImage case_image(const Case& c);
 
 /// A control point resolved against the solid: the voxel it lies in, or the nearest solid voxel
 /// when it lies in pore (moved = true, with the distance moved).
+/// A control point in pore moves to the centre of the nearest solid voxel at least this many voxels from the
+/// pore (voxel centre to the nearest pore voxel's centre), or of the nearest solid voxel where none is that deep.
+inline constexpr std::uint32_t kPointDepth = 2;
 struct ResolvedPoint {
-  ControlPoint point;                  // possibly moved to the centre of the nearest solid voxel
+  ControlPoint point;                  // possibly moved (kPointDepth)
   std::array<double, 3> requested{};
   bool moved = false;
   double moved_by = 0;
+  double depth = 0;                    // of a moved point: its voxel's least distance to the pore
 };
 std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid);
 
