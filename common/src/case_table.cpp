@@ -118,7 +118,25 @@ Assignment parse_assignment(const std::string& text) {
   return a;
 }
 
-std::vector<CasePoint> read_case_points(const CaseDocument& document, const std::optional<std::array<double, 3>>& box) {
+std::optional<std::array<double, 3>> case_geometry_box(const CaseDocument& document) {
+  const toml::table* geometry = document.table("geometry");
+  if (!geometry) return std::nullopt;
+  const auto numbers = [&](const char* key) {
+    std::vector<double> values;
+    if (const toml::array* array = geometry->get_as<toml::array>(key))
+      for (const toml::node& v : *array) values.push_back(v.value<double>().value_or(0.0));
+    return values;
+  };
+  if (const std::vector<double> crop = numbers("crop"); crop.size() == 6) return std::array<double, 3>{crop[3], crop[4], crop[5]};
+  if (const std::vector<double> dims = numbers("dims"); dims.size() == 3) return std::array<double, 3>{dims[0], dims[1], dims[2]};
+  if (geometry->get_as<std::string>("source") && geometry->get_as<std::string>("source")->get() == "generator") {
+    const double size = (*geometry)["size"].value<double>().value_or(100.0);
+    return std::array<double, 3>{size, size, size};
+  }
+  return std::nullopt;
+}
+
+std::vector<CasePoint> read_case_points(const CaseDocument& document) {
   std::vector<CasePoint> points;
   const toml::table* table = document.table("points");
   if (!table) return points;
@@ -128,9 +146,10 @@ std::vector<CasePoint> read_case_points(const CaseDocument& document, const std:
     if (units != "voxels" && units != "box_fraction")
       throw InputError(fmt::format("points.units = \"{}\": use \"voxels\" or \"box_fraction\"", units));
     const bool fractions = units == "box_fraction";
+    const std::optional<std::array<double, 3>> box = fractions ? case_geometry_box(document) : std::nullopt;
     if (fractions && !box)
-      throw InputError(
-          "points.units = \"box_fraction\" needs the image box ([geometry] dims, crop or size, read by validate): give the points in voxels");
+      throw InputError("points.units = \"box_fraction\" needs the image box in [geometry] (dims, crop or a generator's size): give "
+                       "dims, or the points in voxels");
     for (const std::string& id : r.keys()) {
       if (id == "units") continue;
       const std::vector<double> xyz = r.numbers(id);

@@ -69,7 +69,7 @@ void add_commands(CLI::App& app, int& exit_code) {
     const std::optional<CaseDocument> case_document =
         args->case_path.empty() ? std::nullopt : std::optional<CaseDocument>(std::in_place, args->case_path);
     if (case_document) {
-      if (args->points.empty()) points = read_case_points(*case_document);
+      points = read_case_points(*case_document);
       read_fem_table(*case_document, problem, vtu);
     }
     if (!args->strains.empty()) problem.strains = args->strains;
@@ -78,6 +78,7 @@ void add_commands(CLI::App& app, int& exit_code) {
     if (!args->preconditioner.empty()) problem.solver.preconditioner = args->preconditioner;
     if (args->no_vtu) vtu = false;
     if (!args->points.empty()) {
+      points.clear();
       for (std::size_t i = 0; i < args->points.size(); ++i) {
         double x, y, z;
         char tail;

@@ -159,6 +159,18 @@ TEST_F(DemInputs, CaseSuppliesParametersAndNamedControlPoints) {
             kExitOk)
       << message;
   EXPECT_EQ(read_json((dir_ / "out" / "run.json").string())["parameters"]["stress_rows"], 9);
+  // The same points as fractions of the box the case's [geometry] states.
+  const std::string fractions = write("fractions.toml", "[geometry]\nsource = \"file\"\ndims = [1, 1, 2]\n[points]\nunits = \"box_fraction\"\n"
+                                                        "P1 = [0.5, 0.5, 0.8]\nP2 = [0.5, 0.5, 0.2]\n");
+  ASSERT_EQ(demfem_dem(spheres + " --case " + fractions + " --strain-to 0.01", message), kExitOk) << message;
+  std::ifstream csv_fractions(dir_ / "out" / "points.csv");
+  std::string header_fractions, first_fractions;
+  std::getline(csv_fractions, header_fractions);
+  std::getline(csv_fractions, first_fractions);
+  EXPECT_EQ(first_fractions, first);
+  const std::string no_box = write("no_box.toml", "[points]\nunits = \"box_fraction\"\nP1 = [0.5, 0.5, 0.8]\n");
+  EXPECT_EQ(demfem_dem(spheres + " --case " + no_box + " --strain-to 0.01", message), kExitBadInput);
+  EXPECT_NE(message.find("needs the image box"), std::string::npos) << message;
   const std::string bad = write("bad.toml", "[points]\nP1 = [0.5, 0.5]\n");
   EXPECT_EQ(demfem_dem(spheres + " --case " + bad + " --strain-to 0.01", message), kExitBadInput);
   EXPECT_NE(message.find("points.P1 needs three coordinates [x, y, z]"), std::string::npos) << message;

@@ -304,12 +304,6 @@ SectionSpec read_section(const toml::table* table) {
   return s;
 }
 
-// An error whose message already names the case file.
-class NamedInputError : public InputError {
- public:
-  using InputError::InputError;
-};
-
 meshing::Dims case_dims(const GeometrySpec& g) {
   if (g.source == GeometrySpec::Source::kGenerator) return {g.size, g.size, g.size};
   if (g.read.crop) return g.read.crop->size;
@@ -323,6 +317,7 @@ Case load_case(const std::string& path) { return load_case(CaseDocument(path)); 
 Case load_case(const CaseDocument& document) {
   const std::string& path = document.path();
   const toml::table& root = document.root();
+  const std::vector<ControlPoint> points = read_case_points(document);  // its errors name the file
   try {
     TableReader r(root, "");
     Case c;
@@ -342,14 +337,6 @@ Case load_case(const CaseDocument& document) {
       c.spheres_auto.enabled = false;
     const meshing::Dims dims = case_dims(c.geometry);
     r.table("points");
-    std::vector<ControlPoint> points;
-    try {
-      const bool box_known = dims[0] > 0 && dims[1] > 0 && dims[2] > 0;
-      points = read_case_points(document, box_known ? std::optional<std::array<double, 3>>({double(dims[0]), double(dims[1]), double(dims[2])})
-                                                    : std::nullopt);
-    } catch (const InputError& e) {
-      throw NamedInputError(e.what());  // read_case_points names the file
-    }
     for (const ControlPoint& p : points) {
       for (int a = 0; a < 3; ++a)
         if (dims[a] > 0 && (p.xyz[a] < 0 || p.xyz[a] > double(dims[a])))
@@ -376,8 +363,6 @@ Case load_case(const CaseDocument& document) {
     for (const char* owned : {"dem", "fem", "mesh", "quick"}) r.table(owned);
     r.reject_unknown();
     return c;
-  } catch (const NamedInputError&) {
-    throw;
   } catch (const InputError& e) {
     throw InputError(fmt::format("{}: {}", path, e.what()));
   }

@@ -74,10 +74,14 @@ struct Assignment {
 };
 Assignment parse_assignment(const std::string& text);
 
+/// The image box the case's [geometry] states, in voxels: `crop`'s size, else `dims`, else a generator's `size`
+/// (100 when absent); none for an image whose own header holds its size.
+std::optional<std::array<double, 3>> case_geometry_box(const CaseDocument& document);
+
 /// The `[points]` table (empty when absent); each entry needs three finite coordinates. Errors name the file.
-/// `units = "voxels"` (default) or `"box_fraction"`: coordinates as fractions 0..1 of the image box, so that a
-/// case keeps its points' places on an image of another size (a user's rock, a crop); those need `box`, the
-/// box's edges in voxels (an InputError without it).
-std::vector<CasePoint> read_case_points(const CaseDocument& document, const std::optional<std::array<double, 3>>& box = std::nullopt);
+/// `units = "voxels"` (default) or `"box_fraction"`: coordinates as fractions 0..1 of case_geometry_box, so that a
+/// case keeps its points' places on an image of another size (a user's rock, a crop); an InputError when the
+/// case states no box.
+std::vector<CasePoint> read_case_points(const CaseDocument& document);
 
 }  // namespace demfem
