@@ -201,8 +201,8 @@ nlohmann::json validation_summary(const ValidateOptions& options, const RunCase&
                                   const Comparison& r, const nlohmann::json& split) {
   nlohmann::json moved = nlohmann::json::array();
   for (const ResolvedPoint& p : sample.control_points)
-    if (p.moved) moved.push_back({{"id", p.point.id}, {"requested", p.requested}, {"used", p.point.xyz}, {"moved_by", p.moved_by},
-                       {"depth", std::isfinite(p.depth) ? nlohmann::json(p.depth) : nlohmann::json(nullptr)}});
+    if (p.moved)
+      moved.push_back({{"id", p.point.id}, {"requested", p.requested}, {"used", p.point.xyz}, {"moved_by", p.moved_by}, {"depth", p.depth}});
   nlohmann::json summary;
   summary["case"] = c.name;
   summary["pass"] = r.judged ? nlohmann::json(r.pass) : nlohmann::json(nullptr);

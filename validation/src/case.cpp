@@ -304,12 +304,6 @@ SectionSpec read_section(const toml::table* table) {
   return s;
 }
 
-meshing::Dims case_dims(const GeometrySpec& g) {
-  if (g.source == GeometrySpec::Source::kGenerator) return {g.size, g.size, g.size};
-  if (g.read.crop) return g.read.crop->size;
-  return g.read.dims.value_or(meshing::Dims{0, 0, 0});
-}
-
 }  // namespace
 
 Case load_case(const std::string& path) { return load_case(CaseDocument(path)); }
@@ -335,11 +329,12 @@ Case load_case(const CaseDocument& document) {
     // The validation lattices come with the sphere models their sweeps chose; auto is for images of rock.
     if (c.geometry.source == GeometrySpec::Source::kGenerator && !(r.table("spheres") && r.table("spheres")->contains("auto")))
       c.spheres_auto.enabled = false;
-    const meshing::Dims dims = case_dims(c.geometry);
+    // The box the [geometry] states (the one box_fraction points are read against; 0 when a header holds it).
+    const std::array<double, 3> dims = case_geometry_box(document).value_or(std::array<double, 3>{0, 0, 0});
     r.table("points");
     for (const ControlPoint& p : points) {
       for (int a = 0; a < 3; ++a)
-        if (dims[a] > 0 && (p.xyz[a] < 0 || p.xyz[a] > double(dims[a])))
+        if (dims[a] > 0 && (p.xyz[a] < 0 || p.xyz[a] > dims[a]))
           throw InputError(fmt::format("points.{} = [{}, {}, {}] lies outside the image box [0,{}]x[0,{}]x[0,{}]", p.id, p.xyz[0],
                                        p.xyz[1], p.xyz[2], dims[0], dims[1], dims[2]));
       c.points.push_back(p);
@@ -357,7 +352,7 @@ Case load_case(const CaseDocument& document) {
       for (const char* unused : {"fem", "mesh", "tolerances", "reference_check", "sweep", "crops", "properties", "section", "stability"})
         if (root.contains(unused))
           throw InputError(fmt::format("[{}] has no use in a fracture case (the DEM alone runs): remove it", unused));
-    if (c.section.position >= 0 && dims[c.section.axis] > 0 && c.section.position > double(dims[c.section.axis]))
+    if (c.section.position >= 0 && dims[c.section.axis] > 0 && c.section.position > dims[c.section.axis])
       throw InputError("section.position lies outside the image box");
     // Tables that belong to other modules: they read and check their own keys.
     for (const char* owned : {"dem", "fem", "mesh", "quick"}) r.table(owned);
@@ -404,9 +399,9 @@ std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& point
       // then answers for the nearest vertex, possibly across a thin pore), and it is where the voxel corners
       // concentrate the strain that neither model resolves.
       if (depth2.empty()) {
-        depth2 = meshing::squared_distance_map(solid);
+        depth2 = meshing::squared_distance_map(solid);  // the outside counts as pore: never kNoVoid
         const std::uint32_t deep = kPointDepth * kPointDepth;
-        wanted = std::any_of(depth2.begin(), depth2.end(), [&](std::uint32_t d) { return d >= deep && d != meshing::kNoVoid; }) ? deep : 1;
+        wanted = std::any_of(depth2.begin(), depth2.end(), [&](std::uint32_t d) { return d >= deep; }) ? deep : 1;
       }
       double best = std::numeric_limits<double>::infinity();
       std::array<double, 3> best_centre{};
@@ -427,7 +422,7 @@ std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& point
       r.point.xyz = best_centre;
       r.moved = true;
       r.moved_by = std::sqrt(best);
-      r.depth = best_depth2 == meshing::kNoVoid ? std::numeric_limits<double>::infinity() : std::sqrt(double(best_depth2));
+      r.depth = std::sqrt(double(best_depth2));
     }
     out.push_back(r);
   }

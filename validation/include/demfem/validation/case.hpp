@@ -169,11 +169,12 @@ Case load_case(const std::string& path);
 /// The voxel image of a case (generated or read).
 meshing::VoxelImage case_image(const Case& c);
 
-/// A control point resolved against the solid: the voxel it lies in, or the nearest solid voxel
-/// when it lies in pore (moved = true, with the distance moved).
 /// A control point in pore moves to the centre of the nearest solid voxel at least this many voxels from the
 /// pore (voxel centre to the nearest pore voxel's centre), or of the nearest solid voxel where none is that deep.
 inline constexpr std::uint32_t kPointDepth = 2;
+
+/// A control point resolved against the solid: the voxel it lies in, or, when it lies in pore, the voxel of
+/// kPointDepth (moved = true, with the distance moved and that voxel's depth).
 struct ResolvedPoint {
   ControlPoint point;                  // possibly moved (kPointDepth)
   std::array<double, 3> requested{};
