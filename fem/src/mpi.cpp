@@ -65,6 +65,10 @@ bool broadcast_flag(bool flag) {
   return value != 0;
 }
 
+void broadcast_numbers(std::vector<double>& numbers) {
+  MPI_Bcast(numbers.data(), static_cast<int>(numbers.size()), MPI_DOUBLE, 0, MPI_COMM_WORLD);
+}
+
 void on_root_then_share(const std::function<void()>& work) {
   int kind = 0;  // 0 ok, 2 input error, 3 run error, 4 other
   std::string message;

@@ -237,6 +237,23 @@ TEST(Validate, NoVerdictStandsOnAnUnconvergedReference) {
   EXPECT_NEAR(refined["levels"][2]["mesh_scale"].get<double>(), 0.64, 1e-12);
   EXPECT_NEAR(refined["reference_mesh_scale"].get<double>(), 0.64, 1e-12) << refined.dump();
   EXPECT_EQ(refined["reference_dofs"], refined["levels"][2]["dofs"]);
+#ifdef MPIEXEC
+  // The same search on two ranks: only rank 0 holds the control points, so the other rank must follow its
+  // decision into the refinement (before session 22 it stopped alone and the run crashed under mpirun).
+  const Result parallel = demfem::testing::run_command(std::string("OMP_NUM_THREADS=1 timeout 600 ") + MPIEXEC +
+                                                       " --allow-run-as-root -np 2 " + VALIDATE_BINARY + " " + file + " --out " +
+                                                       (dir / "reachable_np2").string() + one_refinement +
+                                                       " --set tolerances.rel_rms_uz=" + std::to_string(8 * fine));
+  ASSERT_EQ(parallel.status, reachable.status) << parallel.output;
+  const auto on_two = demfem::read_json((dir / "reachable_np2" / "summary.json").string());
+  const auto& two_ranks = on_two["fem"]["discretisation_error"];
+  ASSERT_EQ(two_ranks["levels"].size(), 3u) << parallel.output;
+  EXPECT_EQ(demfem::read_json((dir / "reachable_np2" / "run.json").string())["fem"]["ranks"], 2);
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(two_ranks["levels"][k]["dofs"], refined["levels"][k]["dofs"]) << k;
+  EXPECT_EQ(two_ranks["reference_dofs"], refined["reference_dofs"]);
+  // The same meshes solved to CG's relative residual 1e-6 on one rank and on two.
+  EXPECT_NEAR(two_ranks["rel_rms_uz"].get<double>(), refined["rel_rms_uz"].get<double>(), 1e-3 * refined["rel_rms_uz"].get<double>() + 1e-6);
+#endif
 
   // A tenth of 5.2 fine: two steps of 0.8 away (0.64^2 fine = 0.41 fine); the mesh two steps finer is solved,
   // not the one between.

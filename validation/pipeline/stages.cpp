@@ -510,9 +510,19 @@ ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemMode
     std::vector<LevelSize> sizes;
     for (const ReferenceLevel& l : search.levels) sizes.push_back({l.mesh_scale, double(l.fem.result.dofs)});
     const auto [fine, coarse] = finest_pair(sizes);
-    search.error = pair_error(displacements(coarse), displacements(fine), search.levels[fine].mesh_scale / search.levels[coarse].mesh_scale,
-                              rc.order);
-    const ReferenceStep step = next_reference_step(sizes, search.error, search.limit, rc, refinements);
+    // The control points are rank 0's (the sample is), so rank 0 decides and every rank follows: a rank that
+    // decided alone would leave the others waiting in the next solve (a crash under mpirun, session 22).
+    ReferenceStep step;
+    if (root) {
+      search.error = pair_error(displacements(coarse), displacements(fine), search.levels[fine].mesh_scale / search.levels[coarse].mesh_scale,
+                                rc.order);
+      step = next_reference_step(sizes, search.error, search.limit, rc, refinements);
+    }
+    std::vector<double> decision = {double(step.reference), double(step.refine_steps), step.refine_to, step.stopped_by.empty() ? 1.0 : 0.0};
+    fem::broadcast_numbers(decision);
+    step.reference = static_cast<std::size_t>(decision[0]);
+    step.refine_steps = static_cast<int>(decision[1]);
+    step.refine_to = decision[2];
     search.reference = step.reference;
     search.reference_rel_rms_uz = step.reference_rel_rms_uz;
     search.reference_max_abs_uz = step.reference_max_abs_uz;
@@ -522,7 +532,7 @@ ReferenceSearch search_reference(const RunCase& c, const Sample& sample, FemMode
       continue;
     }
     search.stopped_by = step.stopped_by;
-    search.converged = step.stopped_by.empty();
+    search.converged = decision[3] != 0;
     return search;
   }
 }

@@ -34,6 +34,10 @@ void broadcast_points(std::vector<std::array<double, 3>>& points);
 /// Rank 0's value of `flag` on every rank (collective).
 bool broadcast_flag(bool flag);
 
+/// Rank 0's values of `numbers` (of the same count on every rank) on every rank (collective): a decision only
+/// rank 0 can make, from data only rank 0 holds, reaches the ranks that must take part in what it decides.
+void broadcast_numbers(std::vector<double>& numbers);
+
 /// Rank 0 does `work`; its error (if any) is re-thrown with the same kind (InputError, RunError)
 /// on every rank, so no rank is left waiting in a collective call. Collective; also a barrier.
 void on_root_then_share(const std::function<void()>& work);
