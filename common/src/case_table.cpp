@@ -151,7 +151,7 @@ std::vector<CasePoint> read_case_points(const CaseDocument& document) {
       throw InputError("points.units = \"box_fraction\" needs the image box in [geometry] (dims, crop or a generator's size): give "
                        "dims, or the points in voxels");
     for (const std::string& id : r.keys()) {
-      if (id == "units") continue;
+      if (id == "units" || id == "clearance") continue;
       const std::vector<double> xyz = r.numbers(id);
       if (xyz.size() != 3) throw InputError(fmt::format("points.{} needs three coordinates [x, y, z]", id));
       CasePoint p{id, {xyz[0], xyz[1], xyz[2]}};

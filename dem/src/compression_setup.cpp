@@ -165,7 +165,7 @@ CompressionRun::CompressionRun(const CompressionRequest& request) : request_(req
   top_wall_start_ = top;
   if (request_.control_point_carriers.empty()) {
     // A point in solid no sphere covers (the model's volume loss) is carried by the nearest sphere, as the FEM
-    // evaluates a point in a pore at the nearest mesh vertex; a point more than two voxels outside the box of
+    // evaluates a point outside its mesh at the mesh's nearest point; a point more than two voxels outside the box of
     // the sphere surfaces is not in the model at all (a typo, another frame).
     for (std::size_t k = 0; k < request_.control_points.size(); ++k) {
       const Vec3& p = request_.control_points[k];

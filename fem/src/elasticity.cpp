@@ -604,7 +604,8 @@ class ElasticityProblem {
   // took 23 s at 1.2M cells here). Every rank holds the mesh, a local cell's coarse cell id is its
   // tet number, and deal.II keeps the vertex order of each cell, so the containing tet and its
   // barycentric coordinates give the deal.II cell and the reference point (MappingFE of degree 1
-  // is affine). A point outside the mesh (in a pore) is evaluated at the nearest mesh vertex.
+  // is affine). A point outside the mesh (in a pore, or on the solid's surface beyond the meshed one) is evaluated at
+  // the mesh's nearest point, on its boundary.
   void evaluate_points() {
     if (problem_.points.empty()) return;
     const internal::TetLocator locator(mesh_);
@@ -616,9 +617,7 @@ class ElasticityProblem {
       auto found = locator.locate(p);
       if (!found) {
         pd.inside = false;
-        pd.evaluated_at = locator.nearest_vertex(p);
-        found = locator.locate(pd.evaluated_at);
-        if (!found) throw RunError("fem: a mesh vertex could not be located in its own mesh");
+        found = locator.nearest_point(p, pd.evaluated_at);
       }
       result_.points.push_back(pd);
       located.push_back(*found);

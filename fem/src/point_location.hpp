@@ -23,10 +23,12 @@ class TetLocator {
   explicit TetLocator(const meshing::TetMesh& mesh);
   /// The first tet (in mesh order) that contains p, with a relative tolerance for points on faces.
   std::optional<LocatedPoint> locate(const std::array<double, 3>& p) const;
-  /// The mesh vertex nearest to p.
-  std::array<double, 3> nearest_vertex(const std::array<double, 3>& p) const;
+  /// The point of the mesh nearest to p (on a boundary triangle when p lies outside), located in the tet it
+  /// lies in; the nearest vertex where that point's tet cannot be told (a boundary triangle no tet owns).
+  LocatedPoint nearest_point(const std::array<double, 3>& p, std::array<double, 3>& nearest) const;
 
  private:
+  std::array<double, 3> nearest_vertex(const std::array<double, 3>& p) const;
   std::array<std::size_t, 3> bucket_of(const std::array<double, 3>& p) const;
   std::size_t flat(const std::array<std::size_t, 3>& b) const { return (b[2] * dims_[1] + b[1]) * dims_[0] + b[0]; }
 

@@ -76,6 +76,27 @@ TEST_P(PatchTest, SolidBoxRollerIsExact) {
   EXPECT_LT(r.relative_residual, 1e-11);
 }
 
+// A point outside the mesh is answered for the mesh's nearest point, on its surface, not its nearest vertex:
+// the value the displacement field takes where the solid ends (on a box, the exact linear field there). The
+// nearest vertex changes from mesh to mesh and made a Berea crop's reference wander (session 22).
+TEST(PatchTest, PointOutsideTheMeshIsEvaluatedAtItsNearestPointOnTheSurface) {
+  const TetMesh mesh = distorted(structured_box_mesh({3, 3, 4}, {3, 3, 4}), 0.2, 7);
+  Problem problem = solid_box_problem(2);
+  problem.points = {{-0.8, 1.3, 2.7}, {3.5, 4.2, 1.1}};
+  const Result r = solve(mesh, problem);
+  const std::vector<std::array<double, 3>> nearest = {{0, 1.3, 2.7}, {3, 3, 1.1}};  // on a face, on an edge
+  const double nu = problem.material.poisson_ratio;
+  for (std::size_t k = 0; k < 2; ++k) {
+    const auto& p = r.points[k];
+    EXPECT_FALSE(p.inside);
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(p.evaluated_at[a], nearest[k][a], 1e-12) << k;
+    const double eps = problem.strains[0];
+    EXPECT_NEAR(p.displacement[0][0], nu * eps * (nearest[k][0] - 1.5), 1e-10);
+    EXPECT_NEAR(p.displacement[0][1], nu * eps * (nearest[k][1] - 1.5), 1e-10);
+    EXPECT_NEAR(p.displacement[0][2], -eps * nearest[k][2], 1e-10);
+  }
+}
+
 // The pins sit wherever the mesh has a vertex; the lateral displacement must not depend on that choice.
 // On a 3 x 2 box of unit hexes the bottom centre (1.5, 1) is no vertex, so the pin lies off the centre,
 // yet the reported field has zero mean in-plane translation and rotation: u = nu eps (x - 1.5, y - 1).
@@ -188,7 +209,7 @@ meshing::VoxelImage ball_pore_image(int n, double radius) {
   return image;
 }
 
-TEST(ImageMesh, PointInPoreIsEvaluatedAtTheNearestVertexAndVtuIsWritten) {
+TEST(ImageMesh, PointInPoreIsEvaluatedOnThePoreSurfaceAndVtuIsWritten) {
   meshing::ImageMeshOptions options;
   options.facet_size = 2.5;
   options.facet_distance = 0.4;
@@ -202,7 +223,11 @@ TEST(ImageMesh, PointInPoreIsEvaluatedAtTheNearestVertexAndVtuIsWritten) {
   EXPECT_FALSE(r.points[0].inside);
   EXPECT_TRUE(r.points[1].inside);
   const auto& at = r.points[0].evaluated_at;
-  EXPECT_NEAR(std::sqrt(std::pow(at[0] - 8, 2) + std::pow(at[1] - 8, 2) + std::pow(at[2] - 8, 2)), 5.0, 1.0);
+  const auto distance = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
+    return std::sqrt(std::pow(a[0] - b[0], 2) + std::pow(a[1] - b[1], 2) + std::pow(a[2] - b[2], 2));
+  };
+  EXPECT_NEAR(distance(at, {8, 8, 8}), 5.0, 1.0);
+  for (const auto& v : mesh.vertices) EXPECT_LE(distance(at, {8, 8, 8}), distance(v, {8, 8, 8}) + 1e-12);  // no vertex is nearer
   // A pore makes the sample softer than the solid.
   EXPECT_LT(r.effective_modulus, problem.material.young_modulus);
   EXPECT_GT(r.effective_modulus, 0.5 * problem.material.young_modulus);

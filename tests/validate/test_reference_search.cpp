@@ -112,3 +112,21 @@ TEST(ReferenceSearch, WithoutALimitTheCaseMeshIsTheReference) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ControlPointClearance, AnImageCaseKeepsPointsTheMeshFacetDistanceFromItsSurface) {
+  demfem::validation::RunCase c;
+  c.geometry.source = demfem::validation::GeometrySpec::Source::kFile;
+  c.mesh.facet_distance = 0.8;
+  EXPECT_EQ(demfem::validation::control_point_clearance(c), 0.8);
+  c.mesh.facet_distance = 3.0;  // no voxel centre 2 deep is more than 1.5 from the pore
+  EXPECT_EQ(demfem::validation::control_point_clearance(c), demfem::validation::kMaxPointClearance);
+  c.point_clearance = 0.25;
+  EXPECT_EQ(demfem::validation::control_point_clearance(c), 0.25);
+  demfem::validation::RunCase lattice;
+  lattice.geometry.source = demfem::validation::GeometrySpec::Source::kGenerator;
+  EXPECT_EQ(demfem::validation::control_point_clearance(lattice), 0.0);  // the paper's points stay where it put them
+}
+
+}  // namespace

@@ -89,7 +89,7 @@ TEST(Case, ShippedCasesLoadAndMatchTheGeneratorDefaults) {
 TEST(Case, PaperPointsLieInTheSolidOfTheLattices) {
   for (const char* name : {"fcc", "bcc"}) {
     const Case c = load_case(cases_dir() + "/" + name + ".toml");
-    for (const ResolvedPoint& p : resolve_points(c.points, case_image(c))) EXPECT_FALSE(p.moved) << name << " " << p.point.id;
+    for (const ResolvedPoint& p : resolve_points(c.points, case_image(c), 0.0)) EXPECT_FALSE(p.moved) << name << " " << p.point.id;
   }
 }
 
@@ -97,13 +97,13 @@ TEST(Case, PointInPoreMovesToTheNearestSolidVoxelWhereNoneIsDeeper) {
   meshing::VoxelImage image = meshing::make_image({5, 5, 5});
   image.data[image.index(4, 2, 2)] = 1;
   image.data[image.index(0, 0, 0)] = 1;
-  const auto resolved = resolve_points({{"A", {3.2, 2.5, 2.5}}, {"B", {4.5, 2.5, 2.5}}}, image);
+  const auto resolved = resolve_points({{"A", {3.2, 2.5, 2.5}}, {"B", {4.5, 2.5, 2.5}}}, image, 1.0);
   EXPECT_TRUE(resolved[0].moved);
   EXPECT_EQ(resolved[0].point.xyz, (std::array<double, 3>{4.5, 2.5, 2.5}));
   EXPECT_NEAR(resolved[0].moved_by, 1.3, 1e-12);
   EXPECT_EQ(resolved[0].requested, (std::array<double, 3>{3.2, 2.5, 2.5}));
-  EXPECT_FALSE(resolved[1].moved);
-  EXPECT_THROW(resolve_points({{"C", {6, 0, 0}}}, image), InputError);
+  EXPECT_FALSE(resolved[1].moved);  // on the surface, but no voxel is deeper
+  EXPECT_THROW(resolve_points({{"C", {6, 0, 0}}}, image, 0.0), InputError);
 }
 
 TEST(Case, PointInPoreMovesIntoTheSolidNotOntoItsSurface) {
@@ -113,12 +113,48 @@ TEST(Case, PointInPoreMovesIntoTheSolidNotOntoItsSurface) {
   for (int k = 2; k < 10; ++k)
     for (int j = 2; j < 10; ++j)
       for (int i = 2; i < 10; ++i) image.data[image.index(i, j, k)] = 1;
-  const auto resolved = resolve_points({{"A", {1.5, 6.5, 6.5}}, {"B", {2.5, 6.5, 6.5}}}, image);
+  const auto resolved = resolve_points({{"A", {1.5, 6.5, 6.5}}, {"B", {2.5, 6.5, 6.5}}}, image, 0.0);
   ASSERT_TRUE(resolved[0].moved);
+  EXPECT_TRUE(resolved[0].in_pore);
   EXPECT_EQ(resolved[0].point.xyz, (std::array<double, 3>{3.5, 6.5, 6.5}));
   EXPECT_DOUBLE_EQ(resolved[0].moved_by, 2.0);
   EXPECT_DOUBLE_EQ(resolved[0].depth, 2.0);
-  EXPECT_FALSE(resolved[1].moved);  // a point the user put in the solid stays, on the surface or not
+  EXPECT_FALSE(resolved[1].moved);  // clearance 0: a point the user put in the solid stays, on the surface or not
+}
+
+TEST(Case, PointNearerThanTheClearanceToThePoreMovesIntoTheSolid) {
+  // The same block: with clearance 1, a surface voxel's centre (0.5 from the pore) and a point on a voxel corner
+  // of the surface (0 from it) move 2 voxels deep; a point exactly 1 from the pore and one deeper stay.
+  meshing::VoxelImage image = meshing::make_image({12, 12, 12});
+  for (int k = 2; k < 10; ++k)
+    for (int j = 2; j < 10; ++j)
+      for (int i = 2; i < 10; ++i) image.data[image.index(i, j, k)] = 1;
+  const auto resolved =
+      resolve_points({{"A", {2.5, 6.5, 6.5}}, {"B", {6.0, 2.0, 6.0}}, {"C", {3.0, 6.5, 6.5}}, {"D", {5.5, 6.5, 6.5}}}, image, 1.0);
+  ASSERT_TRUE(resolved[0].moved);
+  EXPECT_FALSE(resolved[0].in_pore);
+  EXPECT_DOUBLE_EQ(resolved[0].surface_distance, 0.5);
+  EXPECT_EQ(resolved[0].point.xyz, (std::array<double, 3>{3.5, 6.5, 6.5}));
+  ASSERT_TRUE(resolved[1].moved);
+  EXPECT_DOUBLE_EQ(resolved[1].surface_distance, 0.0);
+  EXPECT_EQ(resolved[1].point.xyz, (std::array<double, 3>{5.5, 3.5, 5.5}));  // of the nearest 2 deep, the first in index order
+  EXPECT_NEAR(resolved[1].moved_by, std::sqrt(0.25 + 2.25 + 0.25), 1e-12);
+  EXPECT_FALSE(resolved[2].moved);
+  EXPECT_DOUBLE_EQ(resolved[2].surface_distance, 1.0);
+  EXPECT_FALSE(resolved[3].moved);
+  EXPECT_DOUBLE_EQ(resolved[3].surface_distance, 1.0);  // the scan stops at the clearance
+}
+
+TEST(Case, PointsClearanceIsReadAndChecked) {
+  const Case c = load_case(write_case("clearance.toml", std::string(kMinimal) + "[points]\nclearance = 0.5\nP1 = [15, 10, 5]\n"));
+  ASSERT_TRUE(c.point_clearance.has_value());
+  EXPECT_EQ(*c.point_clearance, 0.5);
+  ASSERT_EQ(c.points.size(), 1u);  // clearance is no point
+  EXPECT_FALSE(load_case(write_case("no_clearance.toml", std::string(kMinimal) + "[points]\nP1 = [15, 10, 5]\n")).point_clearance);
+  for (const char* bad : {"-1", "2", "nan"})
+    EXPECT_NE(error_of(std::string(kMinimal) + "[points]\nclearance = " + bad + "\nP1 = [1, 1, 1]\n").find("points.clearance"),
+              std::string::npos)
+        << bad;
 }
 
 TEST(Case, PointsAsBoxFractionsFollowTheBoxAndAreChecked) {

@@ -202,7 +202,12 @@ nlohmann::json validation_summary(const ValidateOptions& options, const RunCase&
   nlohmann::json moved = nlohmann::json::array();
   for (const ResolvedPoint& p : sample.control_points)
     if (p.moved)
-      moved.push_back({{"id", p.point.id}, {"requested", p.requested}, {"used", p.point.xyz}, {"moved_by", p.moved_by}, {"depth", p.depth}});
+      moved.push_back({{"id", p.point.id},
+                       {"requested", p.requested},
+                       {"reason", p.in_pore ? "in pore" : fmt::format("{:.3g} voxels from the pore", p.surface_distance)},
+                       {"used", p.point.xyz},
+                       {"moved_by", p.moved_by},
+                       {"depth", p.depth}});
   nlohmann::json summary;
   summary["case"] = c.name;
   summary["pass"] = r.judged ? nlohmann::json(r.pass) : nlohmann::json(nullptr);
@@ -242,6 +247,7 @@ nlohmann::json validation_summary(const ValidateOptions& options, const RunCase&
   summary["predicted_contact_strain"] = c.geometry.predicted_contact_strain;
   summary["points"] = points_json(r.dem_u, r.fem_u);
   summary["points_moved_from_pore"] = moved;
+  summary["points_clearance"] = control_point_clearance(c);
   summary["tolerances"] = r.limits;
   summary["solid_cleaning"] = meshing::to_json(sample.cleaning);
   summary["mesh"] = meshing::to_json(fem.mesh_report);

@@ -146,18 +146,27 @@ nlohmann::json validate_run_info(const ValidateOptions& options, const std::stri
   return run;
 }
 
-Sample prepare_sample(const Case& c) {
+double control_point_clearance(const RunCase& c) {
+  if (c.point_clearance) return *c.point_clearance;
+  return c.geometry.source == GeometrySpec::Source::kGenerator ? 0.0 : std::min(c.mesh.facet_distance, kMaxPointClearance);
+}
+
+Sample prepare_sample(const RunCase& c) {
   Sample sample;
   meshing::CleanedSolid cleaned = meshing::clean_solid(case_image(c));
   sample.solid = std::move(cleaned.image);
   sample.cleaning = cleaned.report;
-  sample.control_points = resolve_points(c.points, sample.solid);
+  const double clearance = control_point_clearance(c);
+  sample.control_points = resolve_points(c.points, sample.solid, clearance);
   sample.section_points = section_samples(sample.solid, c.section);
   for (const ResolvedPoint& p : sample.control_points)
     if (p.moved)
-      std::cout << fmt::format("note: point {} ({}, {}, {}) lies in pore; moved {:.2f} voxels into the solid (to a voxel {:.3g} from the "
+      std::cout << fmt::format("note: point {} ({}, {}, {}) lies {}; moved {:.2f} voxels into the solid (to a voxel {:.3g} from the "
                                "pore; the nearest at least {} from it where one is)\n",
-                               p.point.id, p.requested[0], p.requested[1], p.requested[2], p.moved_by, p.depth, kPointDepth);
+                               p.point.id, p.requested[0], p.requested[1], p.requested[2],
+                               p.in_pore ? std::string("in pore")
+                                         : fmt::format("{:.2f} voxels from the pore (points.clearance = {:.3g})", p.surface_distance, clearance),
+                               p.moved_by, p.depth, kPointDepth);
   return sample;
 }
 

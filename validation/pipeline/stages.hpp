@@ -63,7 +63,12 @@ nlohmann::json validate_run_info(const ValidateOptions& options, const std::stri
 
 /// Cleans the case's solid (the rule both models share) and resolves the points; prints a note for every
 /// control point moved out of the pore. Rank 0.
-Sample prepare_sample(const Case& c);
+/// How near the solid's voxel surface a control point may stay ([points] clearance): by default the case's mesh
+/// facet_distance for an image (the FEM's surface lies within it of the voxels', so a point nearer may lie
+/// outside the mesh; at most kMaxPointClearance), 0 for a generated lattice (the paper's points, placed inside its spheres' voxels).
+double control_point_clearance(const RunCase& c);
+
+Sample prepare_sample(const RunCase& c);
 
 struct DemModelRun {
   meshing::SphereModelParams sphere_params;

@@ -331,7 +331,12 @@ Case load_case(const CaseDocument& document) {
       c.spheres_auto.enabled = false;
     // The box the [geometry] states (the one box_fraction points are read against; 0 when a header holds it).
     const std::array<double, 3> dims = case_geometry_box(document).value_or(std::array<double, 3>{0, 0, 0});
-    r.table("points");
+    if (const toml::table* point_table = r.table("points"); point_table && point_table->contains("clearance")) {
+      c.point_clearance = TableReader(*point_table, "points").number("clearance", 0);
+      if (!(*c.point_clearance >= 0 && *c.point_clearance <= kMaxPointClearance))
+        throw InputError(fmt::format("points.clearance = {}: a distance in voxels from 0 to {} (a voxel {} deep is {} from the pore)",
+                                     *c.point_clearance, kMaxPointClearance, kPointDepth, kMaxPointClearance));
+    }
     for (const ControlPoint& p : points) {
       for (int a = 0; a < 3; ++a)
         if (dims[a] > 0 && (p.xyz[a] < 0 || p.xyz[a] > dims[a]))
@@ -376,10 +381,39 @@ meshing::VoxelImage case_image(const Case& c) {
   return image;
 }
 
-std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid) {
+namespace {
+
+/// The distance from x to the nearest pore voxel (as a cube; the outside of the image is pore), when it is below
+/// `reach`; else `reach`: only the voxels within reach are scanned.
+double distance_to_pore(const std::array<double, 3>& x, const meshing::VoxelImage& solid, double reach) {
+  double nearest2 = reach * reach;
+  std::int64_t lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::int64_t(std::floor(x[a] - reach)) - 1;
+    hi[a] = std::int64_t(std::floor(x[a] + reach)) + 1;
+  }
+  for (std::int64_t k = lo[2]; k <= hi[2]; ++k)
+    for (std::int64_t j = lo[1]; j <= hi[1]; ++j)
+      for (std::int64_t i = lo[0]; i <= hi[0]; ++i) {
+        const bool inside = i >= 0 && j >= 0 && k >= 0 && i < solid.nx() && j < solid.ny() && k < solid.nz();
+        if (inside && solid.solid(i, j, k)) continue;
+        const std::int64_t corner[3] = {i, j, k};
+        double d2 = 0;
+        for (int a = 0; a < 3; ++a) {
+          const double gap = std::max({double(corner[a]) - x[a], 0.0, x[a] - double(corner[a] + 1)});
+          d2 += gap * gap;
+        }
+        nearest2 = std::min(nearest2, d2);
+      }
+  return std::sqrt(nearest2);
+}
+
+}  // namespace
+
+std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid, double clearance) {
   if (solid.count_solid() == 0) throw InputError("the solid is empty: no control point can be placed");
   std::vector<ResolvedPoint> out;
-  std::vector<std::uint32_t> depth2;  // squared distance to the pore, computed for the first point in pore
+  std::vector<std::uint32_t> depth2;  // squared distance to the pore, computed for the first point that moves
   std::uint32_t wanted = 0;
   for (const ControlPoint& p : points) {
     ResolvedPoint r;
@@ -391,17 +425,24 @@ std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& point
         throw InputError(fmt::format("point {} lies outside the image box", p.id));
       v[a] = std::min<std::int64_t>(solid.dims[a] - 1, std::int64_t(std::floor(p.xyz[a])));
     }
-    if (!solid.solid(v[0], v[1], v[2])) {
+    r.in_pore = !solid.solid(v[0], v[1], v[2]);
+    if (!r.in_pore) r.surface_distance = distance_to_pore(p.xyz, solid, clearance);
+    if (r.in_pore || r.surface_distance < clearance) {
       // The nearest solid voxel centre kPointDepth voxels or more from the pore (any solid voxel where none
       // is that deep; ties: smallest linear index), by a scan of the image: a handful of points per case, so
-      // the O(N) search is cheaper than any index. A surface voxel is no place to measure the solid: its
-      // centre may lie outside the FEM mesh (whose surface is within facet_distance of the voxels' and which
-      // then answers for the nearest vertex, possibly across a thin pore), and it is where the voxel corners
-      // concentrate the strain that neither model resolves.
+      // the O(N) search is cheaper than any index. The solid's surface is no place to measure it: there the
+      // FEM mesh's surface (within facet_distance of the voxels') can leave the point outside the mesh, where
+      // the FEM answers for the mesh's nearest point, a different one on every mesh (a Berea crop's point on a
+      // voxel corner kept its reference from converging before 2.2M DoFs, session 22); and the voxel corners
+      // concentrate strain that neither model resolves.
       if (depth2.empty()) {
         depth2 = meshing::squared_distance_map(solid);  // the outside counts as pore: never kNoVoid
         const std::uint32_t deep = kPointDepth * kPointDepth;
         wanted = std::any_of(depth2.begin(), depth2.end(), [&](std::uint32_t d) { return d >= deep; }) ? deep : 1;
+      }
+      if (!r.in_pore && wanted < kPointDepth * kPointDepth) {  // no voxel is deeper: a point in the solid stays
+        out.push_back(r);
+        continue;
       }
       double best = std::numeric_limits<double>::infinity();
       std::array<double, 3> best_centre{};

@@ -81,7 +81,7 @@ std::optional<std::array<double, 3>> case_geometry_box(const CaseDocument& docum
 /// The `[points]` table (empty when absent); each entry needs three finite coordinates. Errors name the file.
 /// `units = "voxels"` (default) or `"box_fraction"`: coordinates as fractions 0..1 of case_geometry_box, so that a
 /// case keeps its points' places on an image of another size (a user's rock, a crop); an InputError when the
-/// case states no box.
+/// case states no box. `clearance` is validate's (how near the solid's surface a point may stay), not a point.
 std::vector<CasePoint> read_case_points(const CaseDocument& document);
 
 }  // namespace demfem

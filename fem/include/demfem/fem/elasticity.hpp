@@ -55,7 +55,7 @@ struct Problem {
 
 struct PointDisplacement {
   std::array<double, 3> point{};
-  /// A point outside the mesh (in a pore) is evaluated at the nearest mesh vertex instead.
+  /// A point outside the mesh (in a pore) is evaluated at the mesh's nearest point (on its boundary) instead.
   bool inside = true;
   std::array<double, 3> evaluated_at{};
   std::vector<std::array<double, 3>> displacement;  // one per strain

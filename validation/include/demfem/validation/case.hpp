@@ -3,6 +3,7 @@
 // the sphere-model parameters. Tables owned by other modules ([dem], [fem], [mesh], [loading],
 // [tolerances]) are only checked for being tables here; each module validates its own keys.
 #include <array>
+#include <optional>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -148,6 +149,7 @@ struct Case {
   std::string file;                    // the case file it came from
   GeometrySpec geometry;
   std::vector<ControlPoint> points;    // in file order
+  std::optional<double> point_clearance;  // [points] clearance (voxels); unset: control_point_clearance's default
   meshing::SphereModelParams spheres;
   SphereAuto spheres_auto;
   LoadingSpec loading;
@@ -169,20 +171,26 @@ Case load_case(const std::string& path);
 /// The voxel image of a case (generated or read).
 meshing::VoxelImage case_image(const Case& c);
 
-/// A control point in pore moves to the centre of the nearest solid voxel at least this many voxels from the
-/// pore (voxel centre to the nearest pore voxel's centre), or of the nearest solid voxel where none is that deep.
+/// A control point in pore, or in the solid nearer than `clearance` to the pore (the point to the nearest pore
+/// voxel, as a cube; the outside of the image counts as pore), moves to the centre of the nearest solid voxel at
+/// least this many voxels from the pore (voxel centre to the nearest pore voxel's centre), or of the nearest
+/// solid voxel where none is that deep (then a point in the solid stays).
 inline constexpr std::uint32_t kPointDepth = 2;
+/// The largest clearance a moved point keeps: a voxel centre kPointDepth deep is at least 1.5 from every pore voxel.
+inline constexpr double kMaxPointClearance = 1.5;
 
-/// A control point resolved against the solid: the voxel it lies in, or, when it lies in pore, the voxel of
-/// kPointDepth (moved = true, with the distance moved and that voxel's depth).
+/// A control point resolved against the solid: where the user put it, or the voxel of kPointDepth (moved =
+/// true, with why, the distance moved and that voxel's depth).
 struct ResolvedPoint {
   ControlPoint point;                  // possibly moved (kPointDepth)
   std::array<double, 3> requested{};
   bool moved = false;
+  bool in_pore = false;                // the requested point lies in a pore voxel
+  double surface_distance = 0;         // of a requested point in the solid: its distance to the nearest pore voxel
   double moved_by = 0;
   double depth = 0;                    // of a moved point: its voxel's least distance to the pore
 };
-std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid);
+std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid, double clearance);
 
 /// The cases shipped in a folder (every *.toml), sorted by name.
 std::vector<std::string> list_cases(const std::string& folder);
