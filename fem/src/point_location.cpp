@@ -169,10 +169,6 @@ Vec3 TetLocator::nearest_vertex(const Vec3& p) const {
   return nearest;
 }
 
-}  // namespace demfem::fem::internal
-
-namespace demfem::fem::internal {
-
 LocatedPoint TetLocator::nearest_point(const Vec3& p, Vec3& nearest) const {
   // The nearest point of a solid's mesh to a point outside it lies on its boundary: every boundary triangle,
   // once per outside point (a few per run, and the section points near the surface).
@@ -190,8 +186,7 @@ LocatedPoint TetLocator::nearest_point(const Vec3& p, Vec3& nearest) const {
   }
   if (best_triangle < mesh_.boundary.size()) {
     // The tet the triangle bounds: the one holding its three vertices.
-    auto triangle = mesh_.boundary[best_triangle].vertices;
-    std::sort(triangle.begin(), triangle.end());
+    const auto& triangle = mesh_.boundary[best_triangle].vertices;
     for (std::size_t t = 0; t < mesh_.tets.size(); ++t) {
       const auto& tet = mesh_.tets[t];
       const auto holds = [&](std::size_t v) { return std::find(tet.begin(), tet.end(), v) != tet.end(); };
