@@ -204,7 +204,7 @@ nlohmann::json validation_summary(const ValidateOptions& options, const RunCase&
     if (p.moved)
       moved.push_back({{"id", p.point.id},
                        {"requested", p.requested},
-                       {"reason", p.in_pore ? "in pore" : fmt::format("{:.3g} voxels from the pore", p.surface_distance)},
+                       {"reason", moved_reason(p)},
                        {"used", p.point.xyz},
                        {"moved_by", p.moved_by},
                        {"depth", p.depth}});

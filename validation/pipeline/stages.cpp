@@ -164,8 +164,7 @@ Sample prepare_sample(const RunCase& c) {
       std::cout << fmt::format("note: point {} ({}, {}, {}) lies {}; moved {:.2f} voxels into the solid (to a voxel {:.3g} from the "
                                "pore; the nearest at least {} from it where one is)\n",
                                p.point.id, p.requested[0], p.requested[1], p.requested[2],
-                               p.in_pore ? std::string("in pore")
-                                         : fmt::format("{:.2f} voxels from the pore (points.clearance = {:.3g})", p.surface_distance, clearance),
+                               p.in_pore ? moved_reason(p) : fmt::format("{} (points.clearance = {:.3g})", moved_reason(p), clearance),
                                p.moved_by, p.depth, kPointDepth);
   return sample;
 }

@@ -470,6 +470,10 @@ std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& point
   return out;
 }
 
+std::string moved_reason(const ResolvedPoint& p) {
+  return p.in_pore ? std::string("in pore") : fmt::format("{:.3g} voxels from the pore", p.surface_distance);
+}
+
 std::vector<std::string> list_cases(const std::string& folder) {
   std::vector<std::string> names;
   std::error_code ec;

@@ -191,6 +191,8 @@ struct ResolvedPoint {
   double depth = 0;                    // of a moved point: its voxel's least distance to the pore
 };
 std::vector<ResolvedPoint> resolve_points(const std::vector<ControlPoint>& points, const meshing::VoxelImage& solid, double clearance);
+/// Why a moved point moved: "in pore", or how far from the pore it lay.
+std::string moved_reason(const ResolvedPoint& p);
 
 /// The cases shipped in a folder (every *.toml), sorted by name.
 std::vector<std::string> list_cases(const std::string& folder);
